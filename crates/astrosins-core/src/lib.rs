@@ -17,4 +17,5 @@ pub mod math;
 pub mod quest;
 pub mod rate;
 pub mod retime;
+pub mod ring;
 pub mod sins;

@@ -53,6 +53,8 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     d.set_item("corrections", c.corrections)?;
     d.set_item("resets", c.resets)?;
     d.set_item("outliers", c.outliers)?;
+    d.set_item("stars_dropped", c.stars_dropped)?;
+    d.set_item("stars_off_grid", c.stars_off_grid)?;
     d.set_item("output_overflows", c.output_overflows)?;
     Ok(d)
 }

@@ -87,6 +87,12 @@ pub fn scale(a: &Mat3, k: f64) -> Mat3 {
     m
 }
 
+/// Sum of the diagonal.
+#[must_use]
+pub fn trace(a: &Mat3) -> f64 {
+    a[0][0] + a[1][1] + a[2][2]
+}
+
 #[must_use]
 pub fn determinant(a: &Mat3) -> f64 {
     a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])

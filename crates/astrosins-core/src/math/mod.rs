@@ -1,11 +1,13 @@
 //! Attitude mathematics with the conventions of DESIGN.md §2 (see CONVENTIONS.md).
 
 pub mod mat3;
+pub mod mat6;
 pub mod mrp;
 pub mod quat;
 pub mod vec3;
 
 pub use mat3::Mat3;
+pub use mat6::Mat6;
 pub use quat::{attitude_error, error_vector, Quat};
 pub use vec3::Vec3;
 

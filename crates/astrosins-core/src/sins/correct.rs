@@ -1,0 +1,264 @@
+//! Correction stage (paper §7): at every interval boundary t_k, the AS sample taken there corrects the
+//! attitude and the bias through the Luenberger observer ([`crate::correct::luenberger`]) — only while
+//! |ω̂| ≤ the rate threshold (paper: 0.5 °/s) — or, while there is no correction (fast maneuvers,
+//! outages), the bias follows the drift forecast ([`crate::correct::forecast`]).
+//!
+//! Error vector δ = 2 vect(Λ̃^g ∘ Λ^a_m) ([`crate::math::error_vector`]; sign: `b̂ += g2·δ` drives the
+//! bias error to zero). Decisions at a boundary with a valid AS sample:
+//! - no attitude yet: the attitude is taken from the sample (a reset);
+//! - after a gap longer than `gap_reset_s`: with the coupled covariance, a Kalman update of the
+//!   propagated covariance when the sample passes its χ² gate (`gap_update_chi2`), else an attitude
+//!   reset — but not to an outlier: the sample must pass the σ gate of the grown covariance, or
+//!   agree with the previous post-gap sample (two AS errors and the gyro noise between them);
+//! - otherwise the observer's correction, or the sample is an outlier (σ gate).
+
+use crate::correct::forecast::Forecast;
+use crate::correct::luenberger::{Correction, CovarianceModel, Luenberger, NoiseModel};
+use crate::math::{error_vector, vec3, Quat, Vec3};
+use crate::ring::Ring;
+use crate::sins::config::SinsConfig;
+use crate::sins::output::Counters;
+
+/// AS samples held until the integration reaches them.
+pub const STAR_CAPACITY: usize = 32;
+
+#[derive(Clone, Copy, Debug)]
+struct Star {
+    t_s: f64,
+    q: Quat,
+}
+
+/// Why an AS sample was not queued.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StarRefusal {
+    /// Not finite, or not unit within the tolerance.
+    BadQuaternion,
+    /// The estimator has already passed its time.
+    Late,
+}
+
+/// The attitude the correction acts on: Λ̂ at the boundary and whether it is known yet.
+#[derive(Clone, Copy, Debug)]
+pub struct Attitude {
+    /// Λ̂ at the boundary.
+    pub q: Quat,
+    /// False until the first AS sample (or a given initial attitude); after a restart.
+    pub known: bool,
+}
+
+/// The correction stage.
+#[derive(Clone, Debug)]
+pub struct CorrectionStage {
+    observer: Luenberger,
+    forecast: Forecast,
+    stars: Ring<Star, STAR_CAPACITY>,
+    tq_s: f64,
+    to_s: f64,
+    noise: NoiseModel,
+    rate_threshold_rad_s: f64,
+    gap_reset_s: f64,
+    gap_update_chi2: f64,
+    gate_sigma: f64,
+    quat_norm_tol: f64,
+    processed_t: f64,
+    last_correction_t: f64,
+    ever_corrected: bool,
+    reset_candidate: Option<Vec3>,
+    off_grid: u64,
+}
+
+impl CorrectionStage {
+    /// The stage of a validated configuration.
+    #[must_use]
+    pub fn new(cfg: &SinsConfig) -> Self {
+        let observer = Luenberger::new(
+            cfg.noise,
+            cfg.gains,
+            cfg.to_s,
+            cfg.gate_sigma,
+            cfg.initial_attitude_sigma_rad,
+            cfg.initial_bias_sigma_rad_s,
+            cfg.initial_bias_rad_s,
+        )
+        .with_model(cfg.covariance);
+        Self {
+            observer,
+            forecast: Forecast::new(cfg.forecast_window_s, cfg.forecast_z),
+            stars: Ring::new(),
+            tq_s: cfg.tq_s,
+            to_s: cfg.to_s,
+            noise: cfg.noise,
+            rate_threshold_rad_s: cfg.rate_threshold_rad_s,
+            gap_reset_s: cfg.gap_reset_s,
+            gap_update_chi2: cfg.gap_update_chi2,
+            gate_sigma: cfg.gate_sigma,
+            quat_norm_tol: cfg.quat_norm_tol,
+            processed_t: f64::NEG_INFINITY,
+            last_correction_t: f64::NEG_INFINITY,
+            ever_corrected: false,
+            reset_candidate: None,
+            off_grid: 0,
+        }
+    }
+
+    /// The observer (gains, covariance, bias).
+    #[must_use]
+    pub fn observer(&self) -> &Luenberger {
+        &self.observer
+    }
+
+    /// The bias estimate b̂ [rad/s].
+    #[must_use]
+    pub fn bias_rad_s(&self) -> Vec3 {
+        self.observer.bias_rad_s()
+    }
+
+    /// AS samples lost: queue full (`.0`), and samples no boundary matched (off the To grid, `.1`).
+    #[must_use]
+    pub fn stars_lost(&self) -> (u64, u64) {
+        (self.stars.dropped(), self.off_grid)
+    }
+
+    /// Queues a valid AS sample measured at `t_s` (matched to a boundary within Tq/4).
+    pub fn push_star(&mut self, t_s: f64, q_meas: Quat) -> Result<(), StarRefusal> {
+        let nq = q_meas.norm();
+        if !(t_s.is_finite() && q_meas.is_finite() && (nq - 1.0).abs() <= self.quat_norm_tol) {
+            return Err(StarRefusal::BadQuaternion);
+        }
+        let q = q_meas.normalized().ok_or(StarRefusal::BadQuaternion)?;
+        if t_s < self.processed_t + 0.25 * self.tq_s {
+            return Err(StarRefusal::Late);
+        }
+        let _ = self.stars.push(Star { t_s, q });
+        Ok(())
+    }
+
+    /// Takes the AS sample at `t` (within Tq/4) out of the queue; samples older than `t` are dropped
+    /// (counted as off the grid).
+    fn take_star(&mut self, t: f64) -> Option<Quat> {
+        let tol = 0.25 * self.tq_s;
+        let mut found = None;
+        let mut older = 0;
+        self.stars.retain(|s| {
+            if (s.t_s - t).abs() <= tol {
+                found = Some(s.q);
+                false
+            } else if s.t_s < t - tol {
+                older += 1;
+                false
+            } else {
+                true
+            }
+        });
+        self.off_grid += older;
+        found
+    }
+
+    /// Two AS samples To apart agree when their error vectors differ by less than the gate on
+    /// √(2σ_st² + σ_v²To) (two AS errors plus the gyro noise between them).
+    fn reset_agreement_rad(&self) -> f64 {
+        let nz = &self.noise;
+        let sd = libm::sqrt(2.0 * nz.star_noise_rad * nz.star_noise_rad + nz.arw_rad_rt_s * nz.arw_rad_rt_s * self.to_s);
+        let k = if self.gate_sigma > 0.0 { self.gate_sigma } else { f64::INFINITY };
+        k * sd
+    }
+
+    /// Processing at boundary `t` (the end of an interval whose rotation was `last_dq`; `propagate`
+    /// false at the first boundary of a stretch): time update, the AS correction or the forecast.
+    /// `omega_raw` is the reconstructed rate there without the bias. Returns true when the attitude
+    /// was corrected or reset at `t`.
+    pub fn at_boundary(
+        &mut self,
+        t: f64,
+        omega_raw: Vec3,
+        propagate: bool,
+        last_dq: &Quat,
+        att: &mut Attitude,
+        counters: &mut Counters,
+    ) -> bool {
+        self.processed_t = t;
+        if propagate {
+            self.observer.predict_rotating(last_dq);
+        }
+        let star = self.take_star(t);
+        let rate = vec3::norm(vec3::add(omega_raw, self.observer.bias_rad_s()));
+        let mut corrected = false;
+        if let Some(qm) = star {
+            if !att.known {
+                att.q = qm;
+                att.known = true;
+                self.observer.reset_attitude();
+                counters.resets += 1;
+                corrected = true;
+            } else if rate <= self.rate_threshold_rad_s {
+                corrected = self.correct_with(t, qm, att, counters);
+            }
+        }
+        if corrected {
+            self.last_correction_t = t;
+            self.ever_corrected = true;
+        } else if self.ever_corrected {
+            self.forecast.begin(self.observer.bias_sigma_rad_s());
+            if let Some(b) = self.forecast.predict(t) {
+                self.observer.set_bias(b);
+            }
+        }
+        corrected
+    }
+
+    /// The AS sample `qm` at `t` on a route, attitude known (module docs).
+    fn correct_with(&mut self, t: f64, qm: Quat, att: &mut Attitude, counters: &mut Counters) -> bool {
+        let gap = t - self.last_correction_t > self.gap_reset_s && self.ever_corrected;
+        let delta = error_vector(&att.q, &qm);
+        // Coupled covariance: the first sample after a gap is a Kalman update of the propagated
+        // covariance if it passes its gate (its P12 carries the drift's bias information).
+        let kalman_after_gap = gap
+            && self.observer.model() == CovarianceModel::Coupled
+            && self.gap_update_chi2 > 0.0
+            && self.observer.nis(delta) <= self.gap_update_chi2;
+        if kalman_after_gap && self.apply(t, delta, qm, att, counters) {
+            self.reset_candidate = None;
+            return true;
+        }
+        if gap {
+            return self.reset_after_gap(delta, qm, att, counters);
+        }
+        if self.apply(t, delta, qm, att, counters) {
+            return true;
+        }
+        counters.outliers += 1;
+        false
+    }
+
+    /// The observer's correction with δ; false when its gate rejects δ.
+    fn apply(&mut self, t: f64, delta: Vec3, qm: Quat, att: &mut Attitude, counters: &mut Counters) -> bool {
+        match self.observer.correct(delta) {
+            Correction::Applied { dphi_rad, bias_rad_s } => {
+                let q = att.q.mul(&Quat::from_rotvec(dphi_rad));
+                att.q = q.normalized().unwrap_or(qm);
+                self.forecast.record(t, bias_rad_s);
+                counters.corrections += 1;
+                true
+            }
+            Correction::Rejected => false,
+        }
+    }
+
+    /// Attitude reset after a gap, but not to an outlier: the sample must pass the gate of the
+    /// (grown) predicted covariance, or agree with the previous post-gap sample.
+    fn reset_after_gap(&mut self, delta: Vec3, qm: Quat, att: &mut Attitude, counters: &mut Counters) -> bool {
+        let lim = self.reset_agreement_rad();
+        let confirmed = self.reset_candidate.is_some_and(|prev| vec3::sub(delta, prev).iter().all(|x| x.abs() <= lim));
+        if self.observer.passes_gate(delta) || confirmed {
+            att.q = qm;
+            self.observer.reset_attitude();
+            counters.resets += 1;
+            self.reset_candidate = None;
+            true
+        } else {
+            self.reset_candidate = Some(delta);
+            counters.outliers += 1;
+            false
+        }
+    }
+}
