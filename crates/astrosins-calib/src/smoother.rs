@@ -22,8 +22,9 @@
 //! zero after every update), so the forward a-posteriori and a-priori error means are zero and only
 //! the smoothed corrections propagate backwards. Memory: ≈1 KB per gyro sample.
 
-use astrosins_core::correct::mekf::{mat6, Mat6, Mekf, MekfConfig, MekfConfigError, UpdateOutcome};
+use astrosins_core::correct::mekf::{Mekf, MekfConfig, MekfConfigError, UpdateOutcome};
 use astrosins_core::math::{error_vector, mat3, vec3, Mat3, Quat, Vec3};
+use astrosins_core::math::{mat6, Mat6};
 
 /// Two time tags closer than this are the same instant (float rounding of k·Tq is ≪ 1 µs).
 pub const TIME_TOL_S: f64 = 1e-6;
@@ -178,7 +179,7 @@ fn forward(
         let status = f.propagate(dtheta_g_rad[k]);
         let prior = f.state();
         let phi = if status == astrosins_core::correct::mekf::PropagateStatus::Propagated {
-            *f.last_transition()
+            f.last_transition()
         } else {
             mat6::identity()
         };

@@ -4,9 +4,11 @@
 mod mekf_support;
 
 use astrosins_core::calibration::GyroCalibration;
+use astrosins_core::correct::error_state::phi12;
 use astrosins_core::correct::mekf::{
-    head_noise_body, mat6, phi12, Mekf, MekfConfig, MekfConfigError, PropagateStatus, UpdateOutcome, CHI2_3DOF_999,
+    head_noise_body, Mekf, MekfConfig, MekfConfigError, PropagateStatus, UpdateOutcome, CHI2_3DOF_999,
 };
+use astrosins_core::math::mat6;
 use astrosins_core::math::{
     attitude_error, error_vector, mat3, vec3, Quat, ARCSEC_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG,
 };
@@ -101,7 +103,7 @@ fn transition_matrix_matches_finite_differences_of_the_propagation() {
     let mut nominal = Mekf::new(&cfg).expect("cfg");
     nominal.set_state(&q0, b0, &mat6::identity());
     nominal.propagate(g);
-    let phi = *nominal.last_transition();
+    let phi = nominal.last_transition();
     for j in 0..6 {
         let mut dx = [0.0; 6];
         dx[j] = h;

@@ -2,8 +2,9 @@
 //! explicit 6×6 Φ P Φᵀ + Q / Kalman update (Markley & Crassidis §6.2.4, eq. 6.83; §6.4).
 #![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 
+use astrosins_core::correct::error_state::phi12;
 use astrosins_core::correct::luenberger::{Correction, CovarianceModel, GainSchedule, Luenberger, NoiseModel};
-use astrosins_core::correct::mekf::{mat6, phi12};
+use astrosins_core::math::mat6;
 use astrosins_core::math::{mat3, Quat, RAD_PER_ARCSEC};
 
 /// Roundoff of a few hundred 3×3 products on variances ~1e-12 rad²: relative 1e-9.

@@ -8,7 +8,8 @@ mod mekf_support;
 
 use astrosins_core::bound::farrenkopf;
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::correct::mekf::{mat6, Mekf, MekfConfig};
+use astrosins_core::correct::mekf::{Mekf, MekfConfig};
+use astrosins_core::math::mat6;
 use astrosins_core::math::{attitude_error, vec3, Quat, RAD_PER_ARCSEC, RAD_PER_DEG};
 use mekf_support::{simulate, Motion, Pass, PassSpec, Rng};
 

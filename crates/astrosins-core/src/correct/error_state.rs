@@ -245,6 +245,18 @@ impl ErrorState {
         z.iter().enumerate().all(|(i, d)| d.abs() <= k * libm::sqrt(s[i][i]))
     }
 
+    /// The Kalman gain and the NIS `zᵀ S⁻¹ z` of residual z from one inverse of S; None when S is not
+    /// invertible or the NIS not finite and ≥ 0.
+    #[must_use]
+    pub fn gain_and_nis(&self, z: Vec3, r: &Mat3) -> Option<(Gain, f64)> {
+        let s_inv = mat3::inverse(&self.innovation_covariance(r))?;
+        let nis = vec3::dot(z, mat3::mul_vec(&s_inv, z));
+        if !(nis.is_finite() && nis >= 0.0) {
+            return None;
+        }
+        Some((Gain { k1: mat3::mul(&self.p11, &s_inv), k2: mat3::mul(&mat3::transpose(&self.p12), &s_inv) }, nis))
+    }
+
     /// The Kalman gain `K = [P11; P21] S⁻¹`, or None when S is not invertible.
     #[must_use]
     pub fn kalman_gain(&self, r: &Mat3) -> Option<Gain> {
@@ -265,8 +277,7 @@ impl ErrorState {
         let k1r = mat3::mul(k1, r);
         let k2r = mat3::mul(k2, r);
         let p11 = mat3::add(&mat3::mul(&mat3::mul(&a, &self.p11), &mat3::transpose(&a)), &mat3::mul(&k1r, &k1t));
-        let p12 =
-            mat3::add(&mat3::mul(&a, &msub(&self.p12, &mat3::mul(&self.p11, &k2t))), &mat3::mul(&k1r, &k2t));
+        let p12 = mat3::add(&mat3::mul(&a, &msub(&self.p12, &mat3::mul(&self.p11, &k2t))), &mat3::mul(&k1r, &k2t));
         let p22 = mat3::add(
             &msub(&msub(&self.p22, &mat3::mul(k2, &self.p12)), &mat3::mul(&p21, &k2t)),
             &mat3::add(&mat3::mul(&mat3::mul(k2, &self.p11), &k2t), &mat3::mul(&k2r, &k2t)),

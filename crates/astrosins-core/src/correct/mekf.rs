@@ -60,7 +60,8 @@
 //! [`head_noise_body`]. The combined AS stream uses the isotropic `σ_st² I` of the configuration.
 
 use crate::calibration::{GyroCalibration, IncrementCorrector};
-use crate::math::{error_vector, mat3, vec3, Mat3, Quat, Vec3};
+use crate::correct::error_state::{ErrorState, ProcessNoise, Transition};
+use crate::math::{error_vector, mat3, vec3, Mat3, Mat6, Quat, Vec3};
 
 /// Chi-square(3) quantile at 99.9 % (the default NIS gate): `scipy.stats.chi2.ppf(0.999, 3)` = 16.266.
 pub const CHI2_3DOF_999: f64 = 16.266_236_196_238_1;
@@ -70,196 +71,6 @@ pub const CHI2_3DOF_99: f64 = 11.344_866_730_144_373;
 /// A unit quaternion is accepted when `| |Λ| − 1 | ≤` this (AS quaternions arrive normalised to float
 /// precision; 1e-6 leaves room for single-precision telemetry, ≈ 0.2 arcsec of equivalent rotation).
 pub const UNIT_NORM_TOL: f64 = 1e-6;
-
-/// Below this rotation per step θ = |ω̂|Tq [rad] Φ12 uses its Taylor series (the closed form loses
-/// ≈ ε/θ² relative accuracy; the series truncated after θ⁴ is exact to ≈ θ⁶/5040 < 1e-16 here).
-const PHI12_SERIES_BELOW: f64 = 1e-2;
-
-/// 6×6 matrices of the error state (row-major) and the few operations the filter needs.
-pub mod mat6 {
-    use crate::math::Mat3;
-
-    /// A 6×6 matrix, row-major `m[row][col]`.
-    pub type Mat6 = [[f64; 6]; 6];
-
-    /// The zero matrix.
-    pub const ZERO: Mat6 = [[0.0; 6]; 6];
-
-    /// The identity matrix.
-    #[must_use]
-    pub fn identity() -> Mat6 {
-        let mut m = ZERO;
-        for (i, row) in m.iter_mut().enumerate() {
-            if let Some(x) = row.get_mut(i) {
-                *x = 1.0;
-            }
-        }
-        m
-    }
-
-    /// `a b`.
-    #[must_use]
-    pub fn mul(a: &Mat6, b: &Mat6) -> Mat6 {
-        let mut out = ZERO;
-        for (orow, arow) in out.iter_mut().zip(a.iter()) {
-            for (k, aik) in arow.iter().enumerate() {
-                if let Some(brow) = b.get(k) {
-                    for (o, bkj) in orow.iter_mut().zip(brow.iter()) {
-                        *o += aik * bkj;
-                    }
-                }
-            }
-        }
-        out
-    }
-
-    /// `aᵀ`.
-    #[must_use]
-    pub fn transpose(a: &Mat6) -> Mat6 {
-        let mut out = ZERO;
-        for (i, row) in a.iter().enumerate() {
-            for (j, x) in row.iter().enumerate() {
-                if let Some(o) = out.get_mut(j).and_then(|r| r.get_mut(i)) {
-                    *o = *x;
-                }
-            }
-        }
-        out
-    }
-
-    /// `a + b`.
-    #[must_use]
-    pub fn add(a: &Mat6, b: &Mat6) -> Mat6 {
-        let mut out = *a;
-        for (orow, brow) in out.iter_mut().zip(b.iter()) {
-            for (o, x) in orow.iter_mut().zip(brow.iter()) {
-                *o += x;
-            }
-        }
-        out
-    }
-
-    /// `a − b`.
-    #[must_use]
-    pub fn sub(a: &Mat6, b: &Mat6) -> Mat6 {
-        let mut out = *a;
-        for (orow, brow) in out.iter_mut().zip(b.iter()) {
-            for (o, x) in orow.iter_mut().zip(brow.iter()) {
-                *o -= x;
-            }
-        }
-        out
-    }
-
-    /// `a v`.
-    #[must_use]
-    pub fn mul_vec(a: &Mat6, v: &[f64; 6]) -> [f64; 6] {
-        let mut out = [0.0; 6];
-        for (o, row) in out.iter_mut().zip(a.iter()) {
-            *o = row.iter().zip(v.iter()).map(|(x, y)| x * y).sum();
-        }
-        out
-    }
-
-    /// `(a + aᵀ)/2`: removes the asymmetry that rounding leaves in a covariance.
-    #[must_use]
-    pub fn symmetrized(a: &Mat6) -> Mat6 {
-        let t = transpose(a);
-        let mut out = ZERO;
-        for ((orow, arow), trow) in out.iter_mut().zip(a.iter()).zip(t.iter()) {
-            for ((o, x), y) in orow.iter_mut().zip(arow.iter()).zip(trow.iter()) {
-                *o = 0.5 * (x + y);
-            }
-        }
-        out
-    }
-
-    /// Block `(bi, bj)` (each 0 or 1) of the 2×2 partition into 3×3 blocks.
-    #[must_use]
-    pub fn block(a: &Mat6, bi: usize, bj: usize) -> Mat3 {
-        let mut out = [[0.0; 3]; 3];
-        for (i, orow) in out.iter_mut().enumerate() {
-            for (j, o) in orow.iter_mut().enumerate() {
-                *o = a.get(3 * bi + i).and_then(|r| r.get(3 * bj + j)).copied().unwrap_or(0.0);
-            }
-        }
-        out
-    }
-
-    /// Assembles a 6×6 matrix from its four 3×3 blocks.
-    #[must_use]
-    pub fn from_blocks(b11: &Mat3, b12: &Mat3, b21: &Mat3, b22: &Mat3) -> Mat6 {
-        let mut out = ZERO;
-        for i in 0..3 {
-            for j in 0..3 {
-                out[i][j] = b11[i][j];
-                out[i][j + 3] = b12[i][j];
-                out[i + 3][j] = b21[i][j];
-                out[i + 3][j + 3] = b22[i][j];
-            }
-        }
-        out
-    }
-
-    /// Cholesky factor L (lower, `a = L Lᵀ`) of a symmetric positive-definite matrix; `None` if a
-    /// pivot is not positive and finite.
-    // Index loops with constant bounds over fixed-size arrays: structurally in bounds.
-    #[allow(clippy::needless_range_loop)]
-    #[must_use]
-    pub fn cholesky(a: &Mat6) -> Option<Mat6> {
-        let mut l = ZERO;
-        for i in 0..6 {
-            for j in 0..=i {
-                let mut s = a[i][j];
-                for k in 0..j {
-                    s -= l[i][k] * l[j][k];
-                }
-                if i == j {
-                    if !(s > 0.0 && s.is_finite()) {
-                        return None;
-                    }
-                    l[i][i] = libm::sqrt(s);
-                } else {
-                    l[i][j] = s / l[j][j];
-                }
-            }
-        }
-        Some(l)
-    }
-
-    /// `a⁻¹` of a symmetric positive-definite matrix by Cholesky; `None` if it is not.
-    #[allow(clippy::needless_range_loop)]
-    #[must_use]
-    pub fn spd_inverse(a: &Mat6) -> Option<Mat6> {
-        let l = cholesky(a)?;
-        let mut inv = ZERO;
-        for c in 0..6 {
-            // Solve L y = e_c, then Lᵀ x = y.
-            let mut y = [0.0; 6];
-            for i in 0..6 {
-                let mut s = if i == c { 1.0 } else { 0.0 };
-                for k in 0..i {
-                    s -= l[i][k] * y[k];
-                }
-                y[i] = s / l[i][i];
-            }
-            let mut x = [0.0; 6];
-            for i in (0..6).rev() {
-                let mut s = y[i];
-                for k in (i + 1)..6 {
-                    s -= l[k][i] * x[k];
-                }
-                x[i] = s / l[i][i];
-            }
-            for (i, xi) in x.iter().enumerate() {
-                inv[i][c] = *xi;
-            }
-        }
-        Some(inv)
-    }
-}
-
-pub use mat6::Mat6;
 
 /// Configuration of the MEKF (SI units). Validated once by [`Mekf::new`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -425,15 +236,16 @@ pub struct Mekf {
     corrector: IncrementCorrector,
     q: Quat,
     b: Vec3,
-    p: Mat6,
+    p: ErrorState,
+    process: ProcessNoise,
     initialized: bool,
     r_default: Mat3,
     /// Bias-corrected increment of the previous interval (coning term and rate extrapolation).
     a_prev: Vec3,
     have_prev: bool,
     omega: Vec3,
-    /// Transition matrix of the last propagation (for the smoother).
-    phi_last: Mat6,
+    /// Transition of the last propagation (for the smoother).
+    phi_last: Transition,
     rejections: u32,
     counters: MekfCounters,
     /// Since the last accepted sample a sample was rate-gated (re-acquisition armed).
@@ -462,28 +274,6 @@ pub fn head_noise_body(q_bh: &Quat, sigma_h_rad: Vec3) -> Mat3 {
         [0.0, 0.0, sigma_h_rad[2] * sigma_h_rad[2]],
     ];
     mat3::mul(&mat3::mul(&c, &d), &mat3::transpose(&c))
-}
-
-/// `Φ12 = ∫₀^T exp(−[ω×]s) ds` for a constant ω (see the module documentation).
-#[must_use]
-pub fn phi12(omega_b_rad_s: Vec3, dt_s: f64) -> Mat3 {
-    let w2 = vec3::norm2(omega_b_rad_s);
-    let theta2 = w2 * dt_s * dt_s;
-    let (c1, c2) = if theta2 < PHI12_SERIES_BELOW * PHI12_SERIES_BELOW {
-        // (1 − cos θ)/|ω|² = T²(1/2 − θ²/24 + θ⁴/720); (θ − sin θ)/|ω|³ = T³(1/6 − θ²/120 + θ⁴/5040).
-        let t2 = dt_s * dt_s;
-        (
-            t2 * (0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0),
-            t2 * dt_s * (1.0 / 6.0 - theta2 / 120.0 + theta2 * theta2 / 5040.0),
-        )
-    } else {
-        let w = libm::sqrt(w2);
-        let theta = w * dt_s;
-        ((1.0 - libm::cos(theta)) / w2, (theta - libm::sin(theta)) / (w2 * w))
-    };
-    let s = mat3::skew(omega_b_rad_s);
-    let s2 = mat3::mul(&s, &s);
-    mat3::add(&mat3::add(&mat3::scale(&mat3::IDENTITY, dt_s), &mat3::scale(&s, -c1)), &mat3::scale(&s2, c2))
 }
 
 impl Mekf {
@@ -525,12 +315,13 @@ impl Mekf {
             q: Quat::IDENTITY,
             b: cfg.initial_bias_rad_s,
             p: Self::initial_covariance(cfg),
+            process: ProcessNoise { arw_rad_rt_s: cfg.arw_rad_rt_s, rrw_rad_s_rt_s: cfg.rrw_rad_s_rt_s },
             initialized: false,
             r_default: mat3::scale(&mat3::IDENTITY, s2),
             a_prev: [0.0; 3],
             have_prev: false,
             omega: [0.0; 3],
-            phi_last: mat6::identity(),
+            phi_last: Transition { a: mat3::IDENTITY, b: [[0.0; 3]; 3] },
             rejections: 0,
             counters: MekfCounters::default(),
             after_rate_gate: false,
@@ -538,15 +329,11 @@ impl Mekf {
         })
     }
 
-    fn initial_covariance(cfg: &MekfConfig) -> Mat6 {
-        let sa = cfg.initial_attitude_sigma_rad * cfg.initial_attitude_sigma_rad;
-        let sb = cfg.initial_bias_sigma_rad_s * cfg.initial_bias_sigma_rad_s;
-        let mut p = mat6::ZERO;
-        for i in 0..3 {
-            p[i][i] = sa;
-            p[i + 3][i + 3] = sb;
-        }
-        p
+    fn initial_covariance(cfg: &MekfConfig) -> ErrorState {
+        ErrorState::new(
+            cfg.initial_attitude_sigma_rad * cfg.initial_attitude_sigma_rad,
+            cfg.initial_bias_sigma_rad_s * cfg.initial_bias_sigma_rad_s,
+        )
     }
 
     /// The configuration the filter was built with.
@@ -586,7 +373,7 @@ impl Mekf {
         }
         self.q = q_bi.normalized().unwrap_or(Quat::IDENTITY);
         self.b = bias_rad_s;
-        self.p = mat6::symmetrized(p);
+        self.p = ErrorState::from_mat6(p);
         self.initialized = true;
         true
     }
@@ -628,39 +415,16 @@ impl Mekf {
         self.a_prev = a;
         self.have_prev = true;
 
-        // Φ = [[A, B], [0, I]], A = C(ΔΛ)ᵀ = exp(−[ω̂×]Tq), B = Φ12.
-        let a_m = mat3::transpose(&dq.to_dcm());
-        let b_m = phi12(w_mean, tq);
-        let p11 = mat6::block(&self.p, 0, 0);
-        let p12 = mat6::block(&self.p, 0, 1);
-        let p22 = mat6::block(&self.p, 1, 1);
-        let p21 = mat3::transpose(&p12);
-        // Φ P Φᵀ by blocks: M = A P11 + B P21, N = A P12 + B P22;
-        // (ΦPΦᵀ)11 = M Aᵀ + N Bᵀ, (ΦPΦᵀ)12 = N, (ΦPΦᵀ)22 = P22.
-        let m = mat3::add(&mat3::mul(&a_m, &p11), &mat3::mul(&b_m, &p21));
-        let n = mat3::add(&mat3::mul(&a_m, &p12), &mat3::mul(&b_m, &p22));
-        let mut n11 = mat3::add(&mat3::mul(&m, &mat3::transpose(&a_m)), &mat3::mul(&n, &mat3::transpose(&b_m)));
-        let mut n12 = n;
-        let mut n22 = p22;
-        let (sv2, su2) =
-            (self.cfg.arw_rad_rt_s * self.cfg.arw_rad_rt_s, self.cfg.rrw_rad_s_rt_s * self.cfg.rrw_rad_s_rt_s);
-        let q11 = sv2 * tq + su2 * tq * tq * tq / 3.0;
-        let q12 = 0.5 * su2 * tq * tq;
-        let q22 = su2 * tq;
-        for i in 0..3 {
-            n11[i][i] += q11;
-            n12[i][i] += q12;
-            n22[i][i] += q22;
-        }
-        self.p = mat6::symmetrized(&mat6::from_blocks(&n11, &n12, &mat3::transpose(&n12), &n22));
-        self.phi_last = mat6::from_blocks(&a_m, &b_m, &[[0.0; 3]; 3], &mat3::IDENTITY);
+        // Φ = [[A, B], [0, I]], A = C(ΔΛ)ᵀ = exp(−[ω̂×]Tq), B = Φ12 (module docs).
+        self.phi_last = Transition::rotating(&dq, w_mean, tq);
+        self.p.propagate(&self.phi_last, &self.process, tq);
         PropagateStatus::Propagated
     }
 
     /// The transition matrix Φ of the last [`Mekf::propagate`] (identity before the first).
     #[must_use]
-    pub fn last_transition(&self) -> &Mat6 {
-        &self.phi_last
+    pub fn last_transition(&self) -> Mat6 {
+        self.phi_last.to_mat6()
     }
 
     /// Update with an AS quaternion and its body-axes noise covariance `r_body` [rad²].
@@ -719,24 +483,13 @@ impl Mekf {
             self.have_prev = have_prev;
             self.a_prev = a_prev;
             self.rejections = 0;
-            for (prow, rrow) in self.p.iter_mut().zip(r_body.iter()) {
-                for (x, r) in prow.iter_mut().zip(rrow.iter()) {
-                    *x = *r;
-                }
-            }
+            self.p.reset_attitude(r_body);
             return none(if restart { UpdateOutcome::Restarted } else { UpdateOutcome::Initialized });
         }
         let z = error_vector(&self.q, q_meas);
-        let p11 = mat6::block(&self.p, 0, 0);
-        let p21 = mat6::block(&self.p, 1, 0);
-        let s = mat3::add(&p11, r_body);
-        let Some(s_inv) = mat3::inverse(&s) else {
+        let Some((k, nis)) = self.p.gain_and_nis(z, r_body) else {
             return none(UpdateOutcome::InvalidNoise);
         };
-        let nis = vec3::dot(z, mat3::mul_vec(&s_inv, z));
-        if !nis.is_finite() || nis < 0.0 {
-            return none(UpdateOutcome::InvalidNoise);
-        }
         if nis > self.cfg.gate_chi2 {
             if self.after_rate_gate {
                 if let Some(zc) = self.candidate {
@@ -757,39 +510,10 @@ impl Mekf {
         }
         self.after_rate_gate = false;
         self.candidate = None;
-        // K = [P11; P21] S⁻¹ (6×3).
-        let k1 = mat3::mul(&p11, &s_inv);
-        let k2 = mat3::mul(&p21, &s_inv);
-        let dtheta = mat3::mul_vec(&k1, z);
-        let db = mat3::mul_vec(&k2, z);
-        // Joseph form: (I − KH) P (I − KH)ᵀ + K R Kᵀ.
-        let mut ikh = mat6::identity();
-        for i in 0..3 {
-            for j in 0..3 {
-                ikh[i][j] -= k1[i][j];
-                ikh[i + 3][j] -= k2[i][j];
-            }
-        }
-        let mut krk = mat6::ZERO;
-        let kr1 = mat3::mul(&k1, r_body);
-        let kr2 = mat3::mul(&k2, r_body);
-        let blocks = [
-            mat3::mul(&kr1, &mat3::transpose(&k1)),
-            mat3::mul(&kr1, &mat3::transpose(&k2)),
-            mat3::mul(&kr2, &mat3::transpose(&k1)),
-            mat3::mul(&kr2, &mat3::transpose(&k2)),
-        ];
-        for i in 0..3 {
-            for j in 0..3 {
-                krk[i][j] = blocks[0][i][j];
-                krk[i][j + 3] = blocks[1][i][j];
-                krk[i + 3][j] = blocks[2][i][j];
-                krk[i + 3][j + 3] = blocks[3][i][j];
-            }
-        }
+        // K = [P11; P21] S⁻¹ (6×3), Joseph form (module docs).
+        let (dtheta, db) = k.apply(z);
         self.rejections = 0;
-        let p_new = mat6::add(&mat6::mul(&mat6::mul(&ikh, &self.p), &mat6::transpose(&ikh)), &krk);
-        self.p = mat6::symmetrized(&p_new);
+        self.p.update(&k, r_body);
         self.q = self.q.mul(&Quat::from_rotvec(dtheta)).normalized().unwrap_or(self.q);
         self.b = vec3::add(self.b, db);
         // ω̂ carries b̂: move it with the corrected bias.
@@ -809,9 +533,7 @@ impl Mekf {
     /// Attitude-only restart from `q_meas` (module docs, re-acquisition): P11 = R, P12 = 0, b̂ and P22 kept.
     fn reacquire(&mut self, q_meas: &Quat, r_body: &Mat3) {
         self.q = q_meas.normalized().unwrap_or(self.q);
-        let p22 = mat6::block(&self.p, 1, 1);
-        let zero = [[0.0; 3]; 3];
-        self.p = mat6::symmetrized(&mat6::from_blocks(r_body, &zero, &zero, &p22));
+        self.p.reset_attitude(r_body);
         self.rejections = 0;
         self.after_rate_gate = false;
         self.candidate = None;
@@ -826,12 +548,12 @@ impl Mekf {
     /// Λ̂, b̂, P and ω̂ now.
     #[must_use]
     pub fn state(&self) -> MekfState {
-        MekfState { q_bi: self.q, bias_rad_s: self.b, p: self.p, omega_b_rad_s: self.omega }
+        MekfState { q_bi: self.q, bias_rad_s: self.b, p: self.p.to_mat6(), omega_b_rad_s: self.omega }
     }
 
     /// Per-axis attitude 1σ [rad]: square roots of the diagonal of P11.
     #[must_use]
     pub fn attitude_sigma_rad(&self) -> Vec3 {
-        [libm::sqrt(self.p[0][0].max(0.0)), libm::sqrt(self.p[1][1].max(0.0)), libm::sqrt(self.p[2][2].max(0.0))]
+        self.p.attitude_sigma_axes_rad()
     }
 }

@@ -158,7 +158,8 @@ impl CorrectionStage {
     /// √(2σ_st² + σ_v²To) (two AS errors plus the gyro noise between them).
     fn reset_agreement_rad(&self) -> f64 {
         let nz = &self.noise;
-        let sd = libm::sqrt(2.0 * nz.star_noise_rad * nz.star_noise_rad + nz.arw_rad_rt_s * nz.arw_rad_rt_s * self.to_s);
+        let sd =
+            libm::sqrt(2.0 * nz.star_noise_rad * nz.star_noise_rad + nz.arw_rad_rt_s * nz.arw_rad_rt_s * self.to_s);
         let k = if self.gate_sigma > 0.0 { self.gate_sigma } else { f64::INFINITY };
         k * sd
     }

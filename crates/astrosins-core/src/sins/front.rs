@@ -69,12 +69,7 @@ impl Front {
     ///
     /// # Errors
     /// The SG coefficients of the real-time rate cannot be formed.
-    pub fn new(
-        cal: &GyroCalibration,
-        sg: SavGol,
-        mode: Mode,
-        sg_in_integration: bool,
-    ) -> Result<Self, SavGolError> {
+    pub fn new(cal: &GyroCalibration, sg: SavGol, mode: Mode, sg_in_integration: bool) -> Result<Self, SavGolError> {
         let w = sg.window();
         let rt_rate_row = savgol::coefficients_at(w, sg.order(), 0, w as f64 - 0.5)?;
         Ok(Self {

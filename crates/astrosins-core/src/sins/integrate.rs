@@ -138,8 +138,8 @@ impl Integrator {
         let global = a.k * self.n as u64 + a.j as u64;
         if a.j < self.n {
             self.active = Some(a);
-            let output = want(global)
-                .then(|| (self.q_start.mul(&mrp::to_quat(a.sigma)), a.piece.rate.eval(a.j as f64 * tq)));
+            let output =
+                want(global).then(|| (self.q_start.mul(&mrp::to_quat(a.sigma)), a.piece.rate.eval(a.j as f64 * tq)));
             return Advance::Inside { global, output };
         }
         self.active = None;
