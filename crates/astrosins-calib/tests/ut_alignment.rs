@@ -20,7 +20,7 @@ const INTERPOLATION_TOL_ARCSEC: f64 = 0.05;
 /// in a window (second order in m·θ): 1e-9 rad/s against rates of 0.1 rad/s.
 const SAME_FILTER_TOL_RAD_S: f64 = 1e-9;
 /// Time alignment: a lag of the IB series against the AS series must be below 1e-3 Tq
-/// (the issue asks for a small fraction of Tq; a time-tag slip would be Tq/2 or more).
+/// (a small fraction of Tq; a time-tag slip would be Tq/2 or more).
 const LAG_TOL_FRACTION_OF_TQ: f64 = 1e-3;
 /// Noise-free recovery: DESIGN §7 says a right method leaves no systematic part; observed
 /// ≈5e-11 in m and ≈1e-4″ in Δ here. Bounds at 1e-9 and 0.005″ (1/200 of the 1″ goal).

@@ -105,6 +105,4 @@ fn extrapolation_continues_the_polynomial() {
     let c = Cubic { a: [[1.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.25, 0.0, 0.0], [0.125, 0.0, 0.0]], span_s: 2.0 };
     // u = τ/T = 1.5: 1 + 0.75 + 0.5625 + 0.421875.
     assert!((c.eval(3.0)[0] - 2.734375).abs() < 1e-15);
-    let d = c.derivative(2.0);
-    assert!((d[0] - (0.5 + 0.5 + 0.375) / 2.0).abs() < 1e-15);
 }

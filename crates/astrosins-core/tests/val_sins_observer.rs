@@ -98,7 +98,7 @@ fn figures(est: &[SinsEstimate], m: &Motion, s: &Sensors) -> Figures {
     }
 }
 
-/// Goal of issue 5: bias within 5 % by 30 s on every seed (paper: 60 s).
+/// Goal: bias within 5 % by 30 s on every seed (half the paper's 60 s).
 const SETTLE_GOAL_S: f64 = 30.0;
 /// Relative bias RMS after 60 s: DESIGN §7 puts the optimum near 1 % at this gyro noise; 1.6 %
 /// leaves room for seed-to-seed spread (a single 180 s pass has few independent bias samples).

@@ -1,4 +1,4 @@
-//! Bindings of the baselines: MEKF, RTS smoother, analytic bound (issue 4). Thin: the numerics are
+//! Bindings of the baselines: MEKF, RTS smoother, analytic bound. Thin: the numerics are
 //! in `astrosins_core::{correct::mekf, bound}` and `astrosins_calib::smoother`.
 
 use crate::arrays::{check_cols, from_rows, row};

@@ -1,4 +1,4 @@
-//! Bindings of the SINS estimator (issue 5): thin wrappers over `astrosins_core::sins` and
+//! Bindings of the SINS estimator: thin wrappers over `astrosins_core::sins` and
 //! `astrosins_core::filter::savgol`. The batch loop (interleaving AS samples by time) lives here
 //! because it needs heap vectors; the core stays allocation-free.
 

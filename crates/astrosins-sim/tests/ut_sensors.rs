@@ -37,7 +37,7 @@ fn rodrigues_dcm(d: Vec3) -> Mat3 {
     c
 }
 
-/// Eq. (1) must hold to 1e-12 rad per increment (issue 3); both quadratures are exact far below.
+/// Eq. (1) must hold to 1e-12 rad per increment ; both quadratures are exact far below.
 const EQ1_TOL_RAD: f64 = 1e-12;
 
 #[test]

@@ -5,7 +5,7 @@ use astrosins_core::math::{vec3, Quat, Vec3, ARCSEC_PER_RAD, RAD_PER_DEG};
 use astrosins_sim::truth::{propagate, TruthGrid};
 use astrosins_sim::{Scenario, SegmentKind, PAPER_SCENARIO};
 
-/// Required truth accuracy over a run (issue 3): 1e-6 arcsec.
+/// Required truth accuracy over a run: 1e-6 arcsec (far below every sensor error it is compared with).
 const TRUTH_TOL_ARCSEC: f64 = 1e-6;
 
 /// Coning: Λ(t) = (cos(α/2), sin(α/2) cos Ωt, sin(α/2) sin Ωt, 0), the rotation by α about an axis

@@ -10,6 +10,7 @@
 //! `∂/∂δ = k S [v×]`, `∂/∂b = −k S`.
 //! Uncertainties: white `s² N⁻¹` and the Newey–West sandwich (Bartlett weights, lags ≤ 4h).
 
+use super::newey_west::bartlett_pairs;
 use super::{linalg, observability, unobservable_err, AlignmentConfig, CalibError, RateSeries};
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::math::{mat3, vec3, Mat3, Quat, Vec3, RAD_PER_DEG};
@@ -144,26 +145,17 @@ pub fn rigid_estimate_weighted(
     let s2 = wres2 / ((3 * n) as f64 - 7.0).max(1.0);
     // Newey–West middle: Σ_{k ≤ l, lag ≤ L} w_L (g_k g_lᵀ + g_l g_kᵀ) with g_k = J_kᵀ r_k (once for k = l).
     let lag_max = 4 * cfg.sg_half_window;
-    let tol = 1e-3 * rates.to_s;
     let gk: Vec<[f64; 7]> =
         jr.iter().map(|(j, r)| std::array::from_fn(|p| (0..3).map(|i| j[i][p] * r[i]).sum::<f64>())).collect();
     // Only the diagonal of N⁻¹ mid N⁻¹ is needed: with h_k = N⁻¹ g_k it is Σ w h_k[p] h_l[p].
     let hk: Vec<[f64; 7]> =
         gk.iter().map(|g| std::array::from_fn(|p| (0..7).map(|a| nm_inv[p][a] * g[a]).sum::<f64>())).collect();
-    let mut hac_diag = [0.0; 7];
-    for kk in 0..n {
-        for l in kk..n.min(kk + lag_max + 1) {
-            let lag_t = (rates.t[l] - rates.t[kk]) / rates.to_s;
-            let lag = lag_t.round() as usize;
-            if lag > lag_max || (lag_t - lag as f64).abs() * rates.to_s > tol {
-                continue;
-            }
-            let w = (1.0 - lag as f64 / (lag_max as f64 + 1.0)) * if l != kk { 2.0 } else { 1.0 };
-            for p in 0..7 {
-                hac_diag[p] += w * hk[kk][p] * hk[l][p];
-            }
+    let mut hac_diag = [0.0_f64; 7];
+    bartlett_pairs(&rates.t, rates.to_s, lag_max, |pw| {
+        for p in 0..7 {
+            hac_diag[p] += pw.weight * hk[pw.k][p] * hk[pw.l][p];
         }
-    }
+    });
     let sd_w = |p: usize| (s2 * nm_inv[p][p]).max(0.0).sqrt();
     let sd_h = |p: usize| hac_diag[p].max(0.0).sqrt();
     let q = q.canonical();

@@ -62,13 +62,6 @@ impl Forecast {
         self.active = false;
     }
 
-    /// Forgets the history.
-    pub fn clear(&mut self) {
-        self.len = 0;
-        self.active = false;
-        self.slope = [0.0; 3];
-    }
-
     /// The slope in use [rad/s²] (zero on held axes).
     #[must_use]
     pub fn slope(&self) -> Vec3 {

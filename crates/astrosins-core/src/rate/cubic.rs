@@ -60,19 +60,6 @@ impl Cubic {
         [a0[0] + a1[0] + a2[0] + a3[0], a0[1] + a1[1] + a2[1] + a3[1], a0[2] + a1[2] + a2[2] + a3[2]]
     }
 
-    /// dω/dτ at τ (rad/s²).
-    #[must_use]
-    pub fn derivative(&self, tau_s: f64) -> Vec3 {
-        let u = tau_s / self.span_s;
-        let [_, a1, a2, a3] = self.a;
-        let k = 1.0 / self.span_s;
-        let mut out = [0.0; 3];
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = k * (a1[i] + u * (2.0 * a2[i] + u * 3.0 * a3[i]));
-        }
-        out
-    }
-
     /// ∫ ω dτ from τ0 to τ1 (rad).
     #[must_use]
     pub fn integral(&self, tau0_s: f64, tau1_s: f64) -> Vec3 {
@@ -83,16 +70,6 @@ impl Cubic {
         };
         let t = self.span_s;
         [t * (prim(u1, 0) - prim(u0, 0)), t * (prim(u1, 1) - prim(u0, 1)), t * (prim(u1, 2) - prim(u0, 2))]
-    }
-
-    /// The same polynomial with `b` added to every value (a constant rate offset, e.g. the bias).
-    #[must_use]
-    pub fn offset(&self, b: Vec3) -> Cubic {
-        let mut c = *self;
-        for (i, x) in c.a[0].iter_mut().enumerate() {
-            *x += b[i];
-        }
-        c
     }
 }
 
@@ -264,12 +241,5 @@ impl Paster {
         let out = self.prev.map(|(pi, pc, pn)| self.maps.pasted(pn, pc.end(), &pi, self.span_s));
         self.prev = None;
         out
-    }
-
-    /// Real-time mode: the unique cubic of the last complete interval, to be evaluated over the
-    /// coming one (τ ∈ [T, 2T]) by extrapolation; None before the first interval.
-    #[must_use]
-    pub fn last_unique(&self) -> Option<Cubic> {
-        self.prev.map(|(_, c, _)| c)
     }
 }
