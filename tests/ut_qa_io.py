@@ -91,15 +91,15 @@ def test_same_clock_accepts_overlap_and_all_invalid() -> None:
 
 
 def test_native_sins_configuration_error_is_readable(tmp_path: Path) -> None:
-    # A gyro file at 1 Hz: the binding said "invalid SINS configuration: ToNotMultipleOf4Tq".
+    # A gyro file at 1 Hz under a 4 Hz tracker: the binding said "invalid SINS configuration: To".
     n = 20
     io.write_gyro(tmp_path / "gyro.csv", GyroData(np.arange(1.0, n + 1), np.zeros((n, 3))))
     io.write_star(tmp_path / "star.csv", _star(n=80))
     args = ["estimate", "--gyro", str(tmp_path / "gyro.csv"), "--star", str(tmp_path / "star.csv")]
     r = runner.invoke(app, [*args, "--out", str(tmp_path / "e.csv")])
     assert r.exit_code == EXIT_BAD_INPUT, r.output
-    assert "(star period) must be a multiple of 4·Tq" in r.output and "Tq = 1 s" in r.output, r.output
-    assert "ToNotMultipleOf4Tq" not in r.output
+    assert "(star period) must be finite and longer than Tq = 1 s" in r.output, r.output
+    assert not r.output.rstrip().endswith("configuration: To"), r.output
 
 
 @pytest.mark.parametrize("option", ["--calibration", "--config"])

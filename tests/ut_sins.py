@@ -114,8 +114,10 @@ def test_inputs_are_checked() -> None:
     gyro = _constant_rate(64, 1 / 32, np.zeros(3))
     with pytest.raises(ValueError, match="initial_quaternion"):
         run_sins(gyro, None)
-    with pytest.raises(ValueError, match="To"):
-        run_sins(gyro, None, SinsConfig(to_s=0.2), initial_quaternion=[1, 0, 0, 0])
+    with pytest.raises(ValueError, match="multiple of 4"):
+        run_sins(gyro, None, SinsConfig(to_s=0.2, integration="pasted_cubic"), initial_quaternion=[1, 0, 0, 0])
+    with pytest.raises(ValueError, match="longer than Tq"):
+        run_sins(gyro, None, SinsConfig(to_s=0.01), initial_quaternion=[1, 0, 0, 0])
     with pytest.raises(ValueError, match="gains"):
         run_sins(gyro, None, SinsConfig(gains="fast"), initial_quaternion=[1, 0, 0, 0])
     with pytest.raises(ValueError, match="4 numbers"):
@@ -181,9 +183,24 @@ def test_default_window_is_about_half_a_second_and_realtime_mode_runs() -> None:
     assert np.abs(att.attitude_error(truth, est.q)).max() < 1e-12
 
 
-def test_star_samples_off_the_to_grid_are_reported() -> None:
-    gyro = _constant_rate(320, 1 / 32, np.zeros(3))
-    ts = np.arange(0.1, 10.0, 0.25)  # 0.1 s off the grid
-    star = StarData.from_arrays(ts, np.tile([1.0, 0, 0, 0], (len(ts), 1)))
-    with pytest.raises(ValueError, match="To grid"):
-        run_sins(gyro, star)
+#: Attitude error [rad] of exact (noise-free) AS samples off the gyro clock at a constant body rate:
+#: the carry to the next node integrates the same constant rate, exact to roundoff (≈ 1e-15 rad per
+#: step over 320 steps).
+OFF_CLOCK_EXACT_TOL_RAD = 1e-12
+
+
+@pytest.mark.parametrize("offset_s", [0.1, 0.013, 0.2 - 1 / 64])
+def test_star_samples_off_the_gyro_clock_are_used_where_they_fall(offset_s: float) -> None:
+    """AS samples at any instant (here 5 Hz, off the 32 Hz gyro nodes by a fraction of Tq) correct the
+    attitude exactly when they are exact: the truth of a constant-rate spin, q(t) = q0 ∘ exp(ω t)."""
+    tq, w = 1 / 32, np.array([2e-3, -1e-3, 5e-4])
+    gyro = _constant_rate(320, tq, w)
+    q0 = att.from_rotvec(np.array([0.3, -0.1, 0.2]))
+    ts = np.arange(offset_s, 9.9, 0.2)
+    q = att.multiply(np.tile(q0, (len(ts), 1)), att.from_rotvec(np.outer(ts, w)))
+    est, counters = run_sins_with_counters(gyro, StarData.from_arrays(ts, q), SinsConfig(to_s=0.2, tp_s=0.1875))
+    assert counters["corrections"] + counters["resets"] == len(ts)
+    assert counters["stars_off_grid"] == 0 and counters["outliers"] == 0
+    truth = att.multiply(np.tile(q0, (len(est.t), 1)), att.from_rotvec(np.outer(est.t, w)))
+    err = np.linalg.norm(att.attitude_error(truth, est.q), axis=1)
+    assert float(np.max(err)) < OFF_CLOCK_EXACT_TOL_RAD

@@ -77,7 +77,9 @@ def test_shifted_star_times_match_on_clock_run(method: str, seed: int) -> None:
     for offset in OFFSETS_S:
         star = shifted_star(seed, offset)
         rms, n = _route_rms(method, seed, star)
-        assert n == int(np.count_nonzero(star.valid)), f"{method} δ={offset}: every valid sample is retimed"
+        # The SINS uses every AS sample where it falls (its own carry to the next gyro node).
+        expected = 0 if method == "sins" else int(np.count_nonzero(star.valid))
+        assert n == expected, f"{method} δ={offset}: every valid sample is retimed (MEKF) or carried (SINS)"
         assert abs(rms - on_clock) <= RMS_TOL_ARCSEC, f'{method} seed {seed} δ={offset}: {rms:.4f}" vs {on_clock:.4f}"'
 
 

@@ -66,6 +66,7 @@ def sins_run(
     quat_norm_tol: float,
     covariance: str = "per_axis",
     gap_update_chi2: float = ...,
+    integration: str = "strapdown",
 ) -> tuple[
     NDArray[np.float64],
     NDArray[np.float64],

@@ -262,7 +262,8 @@ def default_output_period_s(gyro: GyroData, star: StarData | None) -> float:
     from astrosins import sins
 
     tp = sins.SinsConfig().tp_s
-    return float(tp) if tp is not None else float(sins.infer_to_s(star, gyro.tq_s))
+    tq = float(gyro.tq_s)
+    return float(tp) if tp is not None else float(sins.default_tp_s(sins.infer_to_s(star, tq), tq))
 
 
 def run_mekf_detailed(

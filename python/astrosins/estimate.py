@@ -138,14 +138,10 @@ def run(
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
     n_retimed = 0
-    if star is not None and len(star) and len(gyro) >= 2:
+    # The SINS uses every AS sample where it falls (carried to the next gyro node with its own
+    # integration); the MEKF and smoother update at gyro samples, so theirs are retimed first.
+    if method != "sins" and star is not None and len(star) and len(gyro) >= 2:
         to_grid = None
-        if method == "sins":
-            from astrosins import sins
-
-            scfg = sins.SinsConfig.from_toml(config.sins)
-            tq = scfg.tq_s if scfg.tq_s is not None else gyro.tq_s
-            to_grid = scfg.to_s if scfg.to_s is not None else sins.infer_to_s(star, tq)
         n_retimed = int(np.count_nonzero(_retime_targets(gyro, star, to_grid)[1]))
         if n_retimed:
             star = retime_star(gyro, star, calibration, to_grid)

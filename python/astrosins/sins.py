@@ -71,6 +71,7 @@ class SinsConfig:
     quat_norm_tol: float = 1e-3
     covariance: str = "coupled"
     gap_update_chi2: float = 16.27
+    integration: str = "strapdown"
 
     @staticmethod
     def from_toml(source: str | Path | Mapping[str, Any]) -> SinsConfig:
@@ -125,14 +126,23 @@ def default_sg_window(tq_s: float) -> int:
 DEFAULT_TO_S = 0.25
 
 
-def infer_to_s(star: StarData | None, tq_s: float) -> float:
-    """The AS period: median spacing of the valid star samples as a multiple of Tq (0.25 s without)."""
+def infer_to_s(star: StarData | None, tq_s: float, integration: str = "strapdown") -> float:
+    """The AS period: median spacing of the valid star samples (0.25 s without); for the paper's
+    pasted-cubic integration rounded to a multiple of Tq (its intervals hold whole increments)."""
     if star is None:
         return DEFAULT_TO_S
     t = np.asarray(star.t, dtype=np.float64)[np.asarray(star.valid, dtype=bool)]
     if len(t) < 2:
         return DEFAULT_TO_S
-    return max(1, round(float(np.median(np.diff(np.sort(t)))) / tq_s)) * tq_s
+    spacing = float(np.median(np.diff(np.sort(t))))
+    if integration == "pasted_cubic":
+        return max(1, round(spacing / tq_s)) * tq_s
+    return spacing
+
+
+def default_tp_s(to_s: float, tq_s: float) -> float:
+    """The output period: the largest multiple of Tq not above To (at least 2·Tq)."""
+    return max(2, math.floor(to_s / tq_s + 1e-9)) * tq_s
 
 
 def _native_kwargs(
@@ -141,7 +151,7 @@ def _native_kwargs(
     return {
         "tq_s": tq_s,
         "to_s": to_s,
-        "tp_s": to_s if cfg.tp_s is None else cfg.tp_s,
+        "tp_s": default_tp_s(to_s, tq_s) if cfg.tp_s is None else cfg.tp_s,
         "sg_window": int(cfg.sg_window) if cfg.sg_window is not None else default_sg_window(tq_s),
         "sg_order": int(cfg.sg_order),
         "sg_in_integration": bool(cfg.sg_in_integration),
@@ -167,6 +177,7 @@ def _native_kwargs(
         "quat_norm_tol": cfg.quat_norm_tol,
         "covariance": cfg.covariance,
         "gap_update_chi2": cfg.gap_update_chi2,
+        "integration": cfg.integration,
     }
 
 
@@ -195,7 +206,7 @@ def run_sins_with_counters(
     if len(t) < 2:
         raise ValueError("gyro data: at least two samples are needed")
     tq = cfg.tq_s if cfg.tq_s is not None else gyro.tq_s
-    to = cfg.to_s if cfg.to_s is not None else infer_to_s(star, tq)
+    to = cfg.to_s if cfg.to_s is not None else infer_to_s(star, tq, cfg.integration)
     if star is None:
         st, sq, sv = np.zeros(0), np.zeros((0, 4)), np.zeros(0)
     else:

@@ -3,7 +3,7 @@
 use astrosins_core::correct::forecast::Forecast;
 use astrosins_core::correct::luenberger::{steady_state, GainSchedule, Luenberger, NoiseModel};
 use astrosins_core::math::{Quat, RAD_PER_ARCSEC};
-use astrosins_core::sins::{ConfigError, Mode, Sins, SinsConfig, Status};
+use astrosins_core::sins::{ConfigError, Integration, Mode, Sins, SinsConfig, Status};
 
 fn base() -> SinsConfig {
     SinsConfig { initial_quaternion: Some(Quat::IDENTITY), ..SinsConfig::default() }
@@ -19,9 +19,43 @@ fn configuration_is_validated() {
     assert!(Sins::new(&base()).is_ok());
     assert_eq!(bad(&|c| c.tq_s = 0.0), Some(ConfigError::Tq));
     assert_eq!(bad(&|c| c.tq_s = f64::NAN), Some(ConfigError::Tq));
-    assert_eq!(bad(&|c| c.to_s = 0.2), Some(ConfigError::ToNotMultipleOf4Tq)); // 6.4 Tq
-    assert_eq!(bad(&|c| c.to_s = 6.0 * 0.031_25), Some(ConfigError::ToNotMultipleOf4Tq));
-    assert_eq!(bad(&|c| c.to_s = 68.0 * 0.031_25), Some(ConfigError::ToNotMultipleOf4Tq));
+    // The strapdown integration takes any To > Tq; the paper's pasted cubic needs To/Tq = 4k ≤ 64.
+    assert_eq!(bad(&|c| c.to_s = 0.02), Some(ConfigError::To));
+    assert_eq!(bad(&|c| c.to_s = f64::INFINITY), Some(ConfigError::To));
+    assert!(bad(&|c| {
+        c.to_s = 0.2;
+        c.tp_s = 0.1875
+    })
+    .is_none()); // 6.4 Tq: 32 Hz gyro, 5 Hz tracker
+    let cubic = |c: &mut SinsConfig| c.integration = Integration::PastedCubic;
+    assert_eq!(
+        bad(&|c| {
+            cubic(c);
+            c.to_s = 0.2
+        }),
+        Some(ConfigError::ToNotMultipleOf4Tq)
+    ); // 6.4 Tq
+    assert_eq!(
+        bad(&|c| {
+            cubic(c);
+            c.to_s = 6.0 * 0.031_25
+        }),
+        Some(ConfigError::ToNotMultipleOf4Tq)
+    );
+    assert_eq!(
+        bad(&|c| {
+            cubic(c);
+            c.to_s = 68.0 * 0.031_25
+        }),
+        Some(ConfigError::ToNotMultipleOf4Tq)
+    );
+    assert_eq!(
+        bad(&|c| {
+            cubic(c);
+            c.mode = Mode::RealTime
+        }),
+        Some(ConfigError::PastedCubicRealTime)
+    );
     assert_eq!(bad(&|c| c.tp_s = 0.031_25), Some(ConfigError::Tp)); // Tp = Tq
     assert_eq!(bad(&|c| c.tp_s = 0.5), Some(ConfigError::Tp)); // Tp > To
     assert_eq!(bad(&|c| c.tp_s = 0.05), Some(ConfigError::Tp)); // not a multiple of Tq
@@ -158,10 +192,14 @@ fn real_time_mode_is_exact_on_constant_rate_with_zero_latency() {
     // Every estimate is emitted by the push of the sample at its own time; all of them (0..5 s at Tp).
     assert!(max_delay.abs() < 1e-12, "delay {max_delay}");
     assert_eq!(count, 21);
+    // Smoothed: the half rate window (strapdown), plus two intervals for the paper's pasted cubic.
     let mut cs = base();
     cs.sg_window = 9;
     let s2 = Sins::new(&cs).unwrap();
-    assert!((s2.latency_s() - (4.0 * tq + 2.0 * cs.to_s)).abs() < 1e-12);
+    assert!((s2.latency_s() - 4.0 * tq).abs() < 1e-12);
+    cs.integration = Integration::PastedCubic;
+    let s3 = Sins::new(&cs).unwrap();
+    assert!((s3.latency_s() - (4.0 * tq + 2.0 * cs.to_s)).abs() < 1e-12);
 }
 
 #[test]

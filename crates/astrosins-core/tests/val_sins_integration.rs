@@ -1,11 +1,11 @@
-//! Validation of the integration chain (SG → pasted cubic → DP5 MRP kinematics) against analytic
-//! attitude truth: coning motion and a noise-free route over 720 s (paper §6: ≤ 0.00025″ per 720 s
-//! at 64 Hz; our goal ≤ 1e-5″).
+//! Validation of the paper's integration chain (SG → pasted cubic → DP5 MRP kinematics,
+//! `Integration::PastedCubic`) against analytic attitude truth: coning motion and a noise-free route
+//! over 720 s (paper §6: ≤ 0.00025″ per 720 s at 64 Hz; our goal ≤ 1e-5″).
 #![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 mod common;
 
 use astrosins_core::math::{Quat, ARCSEC_PER_RAD};
-use astrosins_core::sins::{Sins, SinsConfig};
+use astrosins_core::sins::{Integration, Sins, SinsConfig};
 use common::{angle_between, coning, route, Motion};
 
 /// Runs the SINS in pure inertial mode (exact increments, no AS) from the true attitude and returns
@@ -18,6 +18,7 @@ fn pure_inertial(m: &Motion, tq: f64, to: f64, duration: f64, sg_window: usize, 
         sg_window,
         sg_order: 3.min(sg_window - 1),
         sg_in_integration: filtered,
+        integration: Integration::PastedCubic,
         initial_quaternion: Some(m.q(0.0)),
         ..SinsConfig::default()
     };

@@ -7,7 +7,9 @@ use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::correct::luenberger::{CovarianceModel, GainSchedule, NoiseModel};
 use astrosins_core::filter::savgol;
 use astrosins_core::math::Quat;
-use astrosins_core::sins::{ConfigError, Counters, Mode, Sins, SinsConfig, SinsEstimate, MAX_STEPS_PER_INTERVAL};
+use astrosins_core::sins::{
+    ConfigError, Counters, Integration, Mode, Sins, SinsConfig, SinsEstimate, MAX_STEPS_PER_INTERVAL,
+};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
@@ -69,7 +71,8 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     arw_rad_rt_s, rrw_rad_s_rt_s, star_noise_rad, gains, g1, g2_per_s,
     rate_threshold_rad_s, gap_reset_s, forecast_window_s, forecast_z, gate_sigma,
     initial_bias_rad_s, initial_bias_sigma_rad_s, initial_attitude_sigma_rad, initial_quaternion,
-    scale_error, misalignment_rad, mode, quat_norm_tol, covariance = "per_axis", gap_update_chi2 = 16.27
+    scale_error, misalignment_rad, mode, quat_norm_tol, covariance = "per_axis", gap_update_chi2 = 16.27,
+    integration = "strapdown"
 ))]
 #[allow(clippy::too_many_arguments)]
 fn sins_run<'py>(
@@ -107,7 +110,17 @@ fn sins_run<'py>(
     quat_norm_tol: f64,
     covariance: &str,
     gap_update_chi2: f64,
+    integration: &str,
 ) -> PyResult<RunOut<'py>> {
+    let integration = match integration {
+        "strapdown" => Integration::Strapdown,
+        "pasted_cubic" => Integration::PastedCubic,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "integration: expected 'strapdown' or 'pasted_cubic', got {other:?}"
+            )))
+        }
+    };
     let covariance = match covariance {
         "per_axis" => CovarianceModel::PerAxis,
         "coupled" => CovarianceModel::Coupled,
@@ -129,6 +142,7 @@ fn sins_run<'py>(
         tq_s,
         to_s,
         tp_s,
+        integration,
         sg_window,
         sg_order,
         sg_in_integration,
@@ -236,11 +250,16 @@ fn describe_config_error(e: &ConfigError, cfg: &SinsConfig) -> String {
     let (tq, to, tp) = (cfg.tq_s, cfg.to_s, cfg.tp_s);
     match e {
         ConfigError::Tq => format!("Tq = {tq} s (gyro sample spacing) must be finite and > 0"),
+        ConfigError::To => format!("To = {to} s (star period) must be finite and longer than Tq = {tq} s"),
         ConfigError::ToNotMultipleOf4Tq => format!(
-            "To = {to} s (star period) must be a multiple of 4·Tq with To/Tq ≤ {MAX_STEPS_PER_INTERVAL}; \
-             Tq = {tq} s (gyro sample spacing) gives To/Tq = {}",
+            "the paper's pasted-cubic integration needs To/Tq a multiple of 4 (≤ {MAX_STEPS_PER_INTERVAL}): \
+             To = {to} s (star period) and Tq = {tq} s (gyro period) give To/Tq = {}; \
+             use the strapdown integration (any rates)",
             to / tq
         ),
+        ConfigError::PastedCubicRealTime => {
+            "the paper's pasted-cubic integration runs in smoothed mode only (use mode = \"smoothed\")".into()
+        }
         ConfigError::Tp => {
             format!("Tp = {tp} s (output period) must be a multiple of Tq = {tq} s with Tq < Tp ≤ To = {to} s")
         }

@@ -261,10 +261,16 @@ impl Luenberger {
     }
 
     /// Time update over one To during which the body turned by `dq` (the interval's rotation, body
-    /// axes at its start). The per-axis model ignores `dq`; the coupled one propagates with
-    /// Φ = [[C(ΔΛ)ᵀ, Φ12(ω̄, To)], [0, I]], ω̄ = rotvec(ΔΛ)/To.
+    /// axes at its start).
     pub fn predict_rotating(&mut self, dq: &Quat) {
-        let t = self.to_s;
+        self.predict_over(dq, self.to_s);
+    }
+
+    /// Time update over `dt_s` during which the body turned by `dq` (body axes at the start). The
+    /// per-axis model ignores `dq`; the coupled one propagates with
+    /// Φ = [[C(ΔΛ)ᵀ, Φ12(ω̄, dt)], [0, I]], ω̄ = rotvec(ΔΛ)/dt.
+    pub fn predict_over(&mut self, dq: &Quat, dt_s: f64) {
+        let t = dt_s;
         match self.model {
             CovarianceModel::PerAxis => self.p.propagate_static(&self.process, t),
             CovarianceModel::Coupled => {

@@ -1,8 +1,9 @@
 //! Clock stage: the gyro time grid. Sample s of the current grid covers
 //! (t_start + s·Tq, t_start + (s + 1)·Tq]; the first sample sets t_start = t − Tq and the grid origin
-//! (a restart re-aligns to the To grid of that origin). Decides, per gyro time tag, whether the sample
-//! is on the grid, late by a few missing samples (filled by the caller), after a gap that needs a
-//! restart, or refused.
+//! (a restart re-aligns to a multiple of the alignment step — the output period, or To for the
+//! pasted cubic — from that origin, so that estimate rows stay on one Tp grid). Time tags may be on
+//! any epoch. Decides, per gyro time tag, whether the sample is on the grid, late by a few missing
+//! samples (filled by the caller), after a gap that needs a restart, or refused.
 
 /// What to do with a gyro sample at time t.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,6 +23,7 @@ pub enum Admit {
 pub struct Clock {
     tq_s: f64,
     n: usize,
+    align: u64,
     t_start: f64,
     t_origin: f64,
     t_last: f64,
@@ -30,10 +32,20 @@ pub struct Clock {
 }
 
 impl Clock {
-    /// A grid of period `tq_s` with `n` samples per correction interval To.
+    /// A grid of period `tq_s`; up to `n` missing samples are filled, a longer gap restarts the grid
+    /// at a multiple of `align` samples from the origin.
     #[must_use]
-    pub fn new(tq_s: f64, n: usize) -> Self {
-        Self { tq_s, n, t_start: 0.0, t_origin: 0.0, t_last: f64::NEG_INFINITY, started: false, samples: 0 }
+    pub fn new(tq_s: f64, n: usize, align: u64) -> Self {
+        Self {
+            tq_s,
+            n,
+            align: align.max(1),
+            t_start: 0.0,
+            t_origin: 0.0,
+            t_last: f64::NEG_INFINITY,
+            started: false,
+            samples: 0,
+        }
     }
 
     /// Start of the current grid (start of its first increment) [s].
@@ -82,10 +94,10 @@ impl Clock {
         }
         let missing = libm::round((t_s - expected) / tq);
         if missing >= 1.0 && missing > self.n as f64 {
-            // Re-align to the To grid of the first sample, dropping samples before it.
-            let to = self.n as f64 * tq;
-            let k = libm::ceil((t_s - tq - self.t_origin) / to - 1e-9);
-            return Admit::Restart { new_start_s: self.t_origin + k * to };
+            // Re-align to the grid of the first sample, dropping samples before it.
+            let step = self.align as f64 * tq;
+            let k = libm::ceil((t_s - tq - self.t_origin) / step - 1e-9);
+            return Admit::Restart { new_start_s: self.t_origin + k * step };
         }
         self.t_last = t_s;
         Admit::Accept { fill: if missing >= 1.0 { missing as usize } else { 0 } }

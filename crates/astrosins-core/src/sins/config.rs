@@ -8,8 +8,11 @@ use crate::math::{vec3, Quat, Vec3, RAD_PER_ARCSEC, RAD_PER_DEG};
 
 /// Increments larger than this [rad] (0.5 rad: ≥ 900 °/s at 32 Hz) are not physical: treated as bad.
 pub const MAX_INCREMENT_RAD: f64 = 0.5;
-/// Largest To/Tq.
+/// Largest To/Tq of the paper's pasted-cubic integration (its intervals hold four quarters of
+/// whole increments).
 pub const MAX_STEPS_PER_INTERVAL: usize = 64;
+/// Longest SG window (the rate filter and the paper's increment filter).
+pub const MAX_SG_WINDOW: usize = crate::filter::savgol::MAX_WINDOW;
 
 /// Default NIS threshold of the post-gap Kalman update of the coupled observer: the χ²(3) 99.9 %
 /// quantile, the MEKF's gate (`MekfConfig::paper_default`), so that `Coupled` and `mekf-gated` use the
@@ -21,14 +24,24 @@ pub const GAP_UPDATE_CHI2: f64 = 16.27;
 /// Smoothed (zero-phase, delayed) or real-time (causal) processing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
-    /// Centred SG window and pasted cubics with one interval of look-ahead (the paper's scheme).
+    /// Centred windows: the estimate for t is computed once the increments up to t + latency have
+    /// arrived ([`crate::sins::Sins::latency_s`]).
     Smoothed,
-    /// Causal, zero latency: end-point SG coefficients; each interval's cubic ends on its own
-    /// unique cubic (no look-ahead) and is integrated as soon as the interval is complete (a burst
-    /// of To/Tq DP5 steps every To); inside the interval the estimates come from a predictor that
-    /// extrapolates the previous interval's cubic (shape) and integrates each new increment exactly.
-    /// Lower rate accuracy than the smoothed mode.
+    /// Causal, zero latency: end-point windows; the estimate for t is emitted by the push of the gyro
+    /// sample ending at t. Strapdown integration only.
     RealTime,
+}
+
+/// How the attitude is integrated from the increments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integration {
+    /// Every increment reaches the integrator: one strapdown update per Tq
+    /// ([`crate::sins::integrate`]). Any Tq and To.
+    Strapdown,
+    /// The paper's scheme (§5–6): the (SG-filtered, with `sg_in_integration`) increments summed over
+    /// the four quarters of each To, a cubic ω̂(t) per To pasted to its neighbours, Dormand–Prince
+    /// 5(4) of the MRP kinematics over each Tq. Needs To/Tq a multiple of 4; smoothed mode only.
+    PastedCubic,
 }
 
 /// Estimator configuration (SI units; see docs/sins.md for the defaults and their reasons).
@@ -36,10 +49,15 @@ pub enum Mode {
 pub struct SinsConfig {
     /// Gyro sampling period Tq [s].
     pub tq_s: f64,
-    /// Correction period To [s]; To/Tq must be a multiple of 4, at most [`MAX_STEPS_PER_INTERVAL`].
+    /// Nominal AS period To [s] (> Tq; any ratio to Tq). Corrections happen at every AS sample,
+    /// wherever it falls; To sets the covariance propagation cadence and, for
+    /// [`Integration::PastedCubic`], the interval of the cubics (then To/Tq must be a multiple of 4,
+    /// at most [`MAX_STEPS_PER_INTERVAL`]).
     pub to_s: f64,
     /// Output period Tp [s]: a multiple of Tq with Tq < Tp ≤ To.
     pub tp_s: f64,
+    /// Attitude integration ([`Integration`]).
+    pub integration: Integration,
     /// SG window (odd, ≤ 33; 1 disables the filter). Default 17 (0.53 s at 32 Hz; chosen by
     /// measurement, docs/sins.md).
     pub sg_window: usize,
@@ -96,6 +114,7 @@ impl Default for SinsConfig {
             tq_s: 0.031_25,
             to_s: 0.25,
             tp_s: 0.25,
+            integration: Integration::Strapdown,
             sg_window: 17,
             sg_order: 3,
             sg_in_integration: false,
@@ -125,8 +144,12 @@ impl Default for SinsConfig {
 pub enum ConfigError {
     /// Tq must be finite and > 0.
     Tq,
-    /// To/Tq must be an integer multiple of 4 within 4..=64.
+    /// To must be finite and longer than Tq.
+    To,
+    /// The pasted-cubic integration needs To/Tq an integer multiple of 4 within 4..=64.
     ToNotMultipleOf4Tq,
+    /// The pasted-cubic integration runs in smoothed mode only.
+    PastedCubicRealTime,
     /// Tp/Tq must be an integer with Tq < Tp ≤ To.
     Tp,
     /// The SG window/order are invalid.
@@ -162,7 +185,8 @@ fn ratio(a: f64, b: f64) -> Option<u64> {
     }
 }
 
-/// What a valid configuration implies: N = To/Tq, P = Tp/Tq, the SG filter, the initial attitude.
+/// What a valid configuration implies: N = round(To/Tq) (the gap-fill limit and the propagation
+/// cadence; exact for the pasted cubic), P = Tp/Tq, the SG filter, the initial attitude.
 #[derive(Clone, Debug)]
 pub(crate) struct Derived {
     pub(crate) n: usize,
@@ -179,12 +203,24 @@ impl SinsConfig {
         if !finite_pos(cfg.tq_s) {
             return Err(ConfigError::Tq);
         }
-        let n = ratio(cfg.to_s, cfg.tq_s).ok_or(ConfigError::ToNotMultipleOf4Tq)?;
-        if n % 4 != 0 || n as usize > MAX_STEPS_PER_INTERVAL {
-            return Err(ConfigError::ToNotMultipleOf4Tq);
+        if !(finite_pos(cfg.to_s) && cfg.to_s > cfg.tq_s) {
+            return Err(ConfigError::To);
         }
+        let n = match cfg.integration {
+            Integration::PastedCubic => {
+                let n = ratio(cfg.to_s, cfg.tq_s).ok_or(ConfigError::ToNotMultipleOf4Tq)?;
+                if n % 4 != 0 || n as usize > MAX_STEPS_PER_INTERVAL {
+                    return Err(ConfigError::ToNotMultipleOf4Tq);
+                }
+                if cfg.mode == Mode::RealTime {
+                    return Err(ConfigError::PastedCubicRealTime);
+                }
+                n
+            }
+            Integration::Strapdown => libm::round(cfg.to_s / cfg.tq_s).max(1.0) as u64,
+        };
         let p = ratio(cfg.tp_s, cfg.tq_s).ok_or(ConfigError::Tp)?;
-        if p < 2 || p > n {
+        if p < 2 || cfg.tp_s > cfg.to_s * (1.0 + 1e-9) {
             return Err(ConfigError::Tp);
         }
         let sg = SavGol::new(cfg.sg_window, cfg.sg_order).map_err(ConfigError::SavGol)?;

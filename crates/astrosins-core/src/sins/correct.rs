@@ -1,10 +1,16 @@
-//! Correction stage (paper §7): at every interval boundary t_k, the AS sample taken there corrects the
-//! attitude and the bias through the Luenberger observer ([`crate::correct::luenberger`]) — only while
-//! |ω̂| ≤ the rate threshold (paper: 0.5 °/s) — or, while there is no correction (fast maneuvers,
-//! outages), the bias follows the drift forecast ([`crate::correct::forecast`]).
+//! Correction stage (paper §7): the AS samples correct the attitude and the bias through the
+//! Luenberger observer ([`crate::correct::luenberger`]) — only while |ω̂| ≤ the rate threshold
+//! (paper: 0.5 °/s) — and while there is no correction (fast maneuvers, outages) the bias follows
+//! the drift forecast ([`crate::correct::forecast`]).
+//!
+//! **Where.** Every AS sample is used at the first gyro node at or after its time: the caller carries
+//! the measured attitude from t_k to the node t_g with the integrated rotation over (t_k, t_g]
+//! (Λ_m(t_g) = Λ_m(t_k) ∘ ΔΛ(t_k → t_g)), so AS samples may fall anywhere on the gyro clock, at any
+//! rate, several per node (several heads). The covariance is propagated with the accumulated body
+//! rotation at every node that has a sample and at least every `n` nodes (≈ To).
 //!
 //! Error vector δ = 2 vect(Λ̃^g ∘ Λ^a_m) ([`crate::math::error_vector`]; sign: `b̂ += g2·δ` drives the
-//! bias error to zero). Decisions at a boundary with a valid AS sample:
+//! bias error to zero). Decisions for one valid AS sample:
 //! - no attitude yet: the attitude is taken from the sample (a reset);
 //! - after a gap longer than `gap_reset_s`: with the coupled covariance, a Kalman update of the
 //!   propagated covariance when the sample passes its χ² gate (`gap_update_chi2`), else an attitude
@@ -21,11 +27,38 @@ use crate::sins::output::Counters;
 
 /// AS samples held until the integration reaches them.
 pub const STAR_CAPACITY: usize = 32;
+/// AS samples usable at one gyro node (several heads at the same instant).
+pub const STARS_PER_NODE: usize = 8;
 
+/// A valid AS sample waiting for the integration: measured attitude at `t_s`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Star {
+    /// Measurement time [s].
+    pub t_s: f64,
+    /// Measured body-to-inertial attitude (unit).
+    pub q: Quat,
+}
+
+/// The AS samples of one node, in time order.
 #[derive(Clone, Copy, Debug)]
-struct Star {
-    t_s: f64,
-    q: Quat,
+pub struct NodeStars {
+    stars: [Option<Star>; STARS_PER_NODE],
+    len: usize,
+}
+
+impl NodeStars {
+    const EMPTY: NodeStars = NodeStars { stars: [None; STARS_PER_NODE], len: 0 };
+
+    /// The samples.
+    pub fn iter(&self) -> impl Iterator<Item = &Star> + '_ {
+        self.stars.iter().take(self.len).flatten()
+    }
+
+    /// True when the node has no sample.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
 }
 
 /// Why an AS sample was not queued.
@@ -37,10 +70,10 @@ pub enum StarRefusal {
     Late,
 }
 
-/// The attitude the correction acts on: Λ̂ at the boundary and whether it is known yet.
+/// The attitude the correction acts on: Λ̂ at the node and whether it is known yet.
 #[derive(Clone, Copy, Debug)]
 pub struct Attitude {
-    /// Λ̂ at the boundary.
+    /// Λ̂ at the node.
     pub q: Quat,
     /// False until the first AS sample (or a given initial attitude); after a restart.
     pub known: bool,
@@ -60,17 +93,24 @@ pub struct CorrectionStage {
     gap_update_chi2: f64,
     gate_sigma: f64,
     quat_norm_tol: f64,
+    /// Time of the last node processed: samples at or before it are late.
     processed_t: f64,
     last_correction_t: f64,
     ever_corrected: bool,
     reset_candidate: Option<Vec3>,
     off_grid: u64,
+    /// Rotation, time and nodes since the last time update of the covariance.
+    acc_dq: Quat,
+    acc_dt_s: f64,
+    acc_nodes: usize,
+    /// Nodes between time updates without AS samples.
+    cadence: usize,
 }
 
 impl CorrectionStage {
-    /// The stage of a validated configuration.
+    /// The stage of a validated configuration; `cadence` nodes between time updates without AS.
     #[must_use]
-    pub fn new(cfg: &SinsConfig) -> Self {
+    pub fn new(cfg: &SinsConfig, cadence: usize) -> Self {
         let observer = Luenberger::new(
             cfg.noise,
             cfg.gains,
@@ -98,6 +138,10 @@ impl CorrectionStage {
             ever_corrected: false,
             reset_candidate: None,
             off_grid: 0,
+            acc_dq: Quat::IDENTITY,
+            acc_dt_s: 0.0,
+            acc_nodes: 0,
+            cadence: cadence.max(1),
         }
     }
 
@@ -113,48 +157,53 @@ impl CorrectionStage {
         self.observer.bias_rad_s()
     }
 
-    /// AS samples lost: queue full (`.0`), and samples no boundary matched (off the To grid, `.1`).
+    /// AS samples lost: queue full (`.0`), and samples no node could use (before the first node of a
+    /// stretch, or left behind by a restart, `.1`).
     #[must_use]
     pub fn stars_lost(&self) -> (u64, u64) {
         (self.stars.dropped(), self.off_grid)
     }
 
-    /// Queues a valid AS sample measured at `t_s` (matched to a boundary within Tq/4).
+    /// Queues a valid AS sample measured at `t_s`.
     pub fn push_star(&mut self, t_s: f64, q_meas: Quat) -> Result<(), StarRefusal> {
         let nq = q_meas.norm();
         if !(t_s.is_finite() && q_meas.is_finite() && (nq - 1.0).abs() <= self.quat_norm_tol) {
             return Err(StarRefusal::BadQuaternion);
         }
         let q = q_meas.normalized().ok_or(StarRefusal::BadQuaternion)?;
-        if t_s < self.processed_t + 0.25 * self.tq_s {
+        if t_s <= self.processed_t {
             return Err(StarRefusal::Late);
         }
         let _ = self.stars.push(Star { t_s, q });
         Ok(())
     }
 
-    /// Takes the AS sample at `t` (within Tq/4) out of the queue; samples older than `t` are dropped
-    /// (counted as off the grid).
-    fn take_star(&mut self, t: f64) -> Option<Quat> {
-        let tol = 0.25 * self.tq_s;
-        let mut found = None;
-        let mut older = 0;
-        self.stars.retain(|s| {
-            if (s.t_s - t).abs() <= tol {
-                found = Some(s.q);
-                false
-            } else if s.t_s < t - tol {
-                older += 1;
-                false
-            } else {
-                true
+    /// Takes the AS samples of the node at `t_node_s`: those after `t_prev_s` (the previous node;
+    /// None for the first node of a stretch, which takes only samples at its own time) up to the
+    /// node, in time order. Older samples are counted as lost.
+    pub fn stars_for_node(&mut self, t_prev_s: Option<f64>, t_node_s: f64) -> NodeStars {
+        let eps = 1e-6 * self.tq_s;
+        let lower = t_prev_s.map_or(t_node_s - eps, |t| t + eps);
+        self.processed_t = t_node_s + eps;
+        let mut out = NodeStars::EMPTY;
+        while let Some(s) = self.stars.front().copied() {
+            if s.t_s > t_node_s + eps {
+                break;
             }
-        });
-        self.off_grid += older;
-        found
+            let _ = self.stars.pop();
+            if s.t_s <= lower {
+                self.off_grid += 1;
+            } else if let Some(slot) = out.stars.get_mut(out.len) {
+                *slot = Some(s);
+                out.len += 1;
+            } else {
+                self.off_grid += 1;
+            }
+        }
+        out
     }
 
-    /// Two AS samples To apart agree when their error vectors differ by less than the gate on
+    /// Two AS samples agree when their error vectors differ by less than the gate on
     /// √(2σ_st² + σ_v²To) (two AS errors plus the gyro noise between them).
     fn reset_agreement_rad(&self) -> f64 {
         let nz = &self.noise;
@@ -164,41 +213,58 @@ impl CorrectionStage {
         k * sd
     }
 
-    /// Processing at boundary `t` (the end of an interval whose rotation was `last_dq`; `propagate`
-    /// false at the first boundary of a stretch): time update, the AS correction or the forecast.
-    /// `omega_raw` is the reconstructed rate there without the bias. Returns true when the attitude
-    /// was corrected or reset at `t`.
-    pub fn at_boundary(
+    /// Processing at a node at `t` reached by a step that turned the body by `dq` (identity for the
+    /// first node of a stretch). `measured` are the AS attitudes carried to the node; `omega_raw`
+    /// gives the reconstructed rate there without the bias (asked only when needed). Returns true
+    /// when the attitude was corrected or reset at `t`.
+    pub fn at_node(
         &mut self,
         t: f64,
-        omega_raw: Vec3,
-        propagate: bool,
-        last_dq: &Quat,
+        dq: &Quat,
+        first: bool,
+        measured: &[Option<Quat>; STARS_PER_NODE],
+        omega_raw: impl FnOnce() -> Vec3,
         att: &mut Attitude,
         counters: &mut Counters,
     ) -> bool {
-        self.processed_t = t;
-        if propagate {
-            self.observer.predict_rotating(last_dq);
+        if !first {
+            self.acc_dq = self.acc_dq.mul(dq);
+            self.acc_dt_s += self.tq_s;
+            self.acc_nodes += 1;
         }
-        let star = self.take_star(t);
-        let rate = vec3::norm(vec3::add(omega_raw, self.observer.bias_rad_s()));
+        let has_star = measured.iter().any(Option::is_some);
+        if !has_star && self.acc_nodes < self.cadence && !first {
+            return false;
+        }
+        if self.acc_nodes > 0 {
+            self.observer.predict_over(&self.acc_dq, self.acc_dt_s);
+            self.acc_dq = Quat::IDENTITY;
+            self.acc_dt_s = 0.0;
+            self.acc_nodes = 0;
+        }
         let mut corrected = false;
-        if let Some(qm) = star {
-            if !att.known {
-                att.q = qm;
-                att.known = true;
-                self.observer.reset_attitude();
-                counters.resets += 1;
-                corrected = true;
-            } else if rate <= self.rate_threshold_rad_s {
-                corrected = self.correct_with(t, qm, att, counters);
+        if has_star {
+            let rate = vec3::norm(vec3::add(omega_raw(), self.observer.bias_rad_s()));
+            for qm in measured.iter().flatten() {
+                let used = if !att.known {
+                    att.q = *qm;
+                    att.known = true;
+                    self.observer.reset_attitude();
+                    counters.resets += 1;
+                    true
+                } else if rate <= self.rate_threshold_rad_s {
+                    self.correct_with(t, *qm, att, counters)
+                } else {
+                    false
+                };
+                if used {
+                    self.last_correction_t = t;
+                    self.ever_corrected = true;
+                    corrected = true;
+                }
             }
         }
-        if corrected {
-            self.last_correction_t = t;
-            self.ever_corrected = true;
-        } else if self.ever_corrected {
+        if !corrected && self.ever_corrected {
             self.forecast.begin(self.observer.bias_sigma_rad_s());
             if let Some(b) = self.forecast.predict(t) {
                 self.observer.set_bias(b);
@@ -261,5 +327,12 @@ impl CorrectionStage {
             counters.outliers += 1;
             false
         }
+    }
+
+    /// A restart: the accumulated rotation is dropped (the attitude is re-taken from the next sample).
+    pub fn restart(&mut self) {
+        self.acc_dq = Quat::IDENTITY;
+        self.acc_dt_s = 0.0;
+        self.acc_nodes = 0;
     }
 }

@@ -1,11 +1,16 @@
-//! Integration stage (paper §6): the MRP kinematics σ̇ = ¼B(σ)(ω̂ + b̂) integrated by fixed-step
-//! Dormand–Prince 5(4) ([`crate::integrate::dopri5`]), one step (or two substeps) per Tq, over each
-//! interval's cubic relative to the attitude at the interval start (σ(0) = 0), then
-//! Λ_{k+1} = Λ_k ∘ Λ(σ(To)).
+//! Integration stage (paper §6): the rotation over every gyro step, Λ_{g+1} = Λ_g ∘ ΔΛ_g
+//! (DESIGN.md §2: increments applied on the right), in body axes, with the bias estimate added to
+//! the rate (ω ≈ S^Δᵀ ω^g_m/(1 − m) + b̂).
 //!
-//! Pieces wait in a queue until the integration reaches them. In real time a zero-latency predictor
-//! gives the attitude inside the interval being collected: the previous interval's cubic extrapolated
-//! over the current one (its shape), offset so that each step integrates the actual increment exactly.
+//! Two integrators, both producing one step (node to node) at a time:
+//! - [`Strapdown`]: every increment reaches the integrator, one update per Tq from a window of
+//!   neighbouring increments ([`crate::integrate`]).
+//! - [`CubicIntegrator`] (the paper's scheme): each interval's pasted cubic ω̂(τ) (from
+//!   [`crate::sins::rate::CubicRates`]) integrated by fixed-step Dormand–Prince 5(4)
+//!   ([`crate::integrate::dopri5`]) of the MRP kinematics σ̇ = ¼B(σ)(ω̂ + b̂), one step (or two
+//!   substeps) per Tq, relative to the attitude at the interval start (σ(0) = 0).
+//!
+//! Both also give the rotation over a fraction τ of the last step (AS samples between nodes).
 
 use crate::integrate::dopri5;
 use crate::math::{mrp, vec3, Quat, Vec3};
@@ -14,6 +19,34 @@ use crate::sins::rate::Piece;
 
 /// Pieces that may wait for the integration (start-up bursts; never reached in steady state).
 const PENDING_CAPACITY: usize = 4;
+
+/// The two-sample coning-corrected rotation vector of step s, φ = a_s + (1/12) a_{s−1} × a_s
+/// (Miller 1983, J. Guidance 6(4); Savage 1998, J. Guidance 21(1), the Bortz equation truncated at
+/// second order), with a = i + b̂·Tq.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Strapdown;
+
+impl Strapdown {
+    /// Increments after step s the update needs.
+    #[must_use]
+    pub fn look_ahead(&self) -> u64 {
+        0
+    }
+
+    /// The rotation over step `s` from the bias-corrected increments `a(s')`.
+    #[must_use]
+    pub fn step(&self, s: u64, a: impl Fn(u64) -> Vec3) -> Quat {
+        let cur = a(s);
+        let phi = if s > 0 { vec3::axpy(cur, 1.0 / 12.0, vec3::cross(a(s - 1), cur)) } else { cur };
+        Quat::from_rotvec(phi)
+    }
+
+    /// The rotation over the first fraction τ ∈ [0, 1] of step `s` (constant rate inside the step).
+    #[must_use]
+    pub fn partial(&self, s: u64, tau: f64, a: impl Fn(u64) -> Vec3) -> Quat {
+        Quat::from_rotvec(vec3::scale(a(s), tau))
+    }
+}
 
 /// The interval being integrated.
 #[derive(Clone, Copy, Debug)]
@@ -24,67 +57,34 @@ struct Active {
     sigma: Vec3,
 }
 
-/// What one integration step reached.
+/// One step of the pasted-cubic integration.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Advance {
-    /// Nothing to integrate.
-    Idle,
-    /// A node inside the interval: its global sample index, and the attitude and raw rate there
-    /// when an output is due (else None).
-    Inside { global: u64, output: Option<(Quat, Vec3)> },
-    /// The end of the interval (the next boundary): its global index and the raw rate there.
-    End { global: u64, rate_end: Vec3 },
+pub struct CubicStep {
+    /// Global index of the node the step ends at.
+    pub node: u64,
+    /// Rotation over the step.
+    pub dq: Quat,
+    /// ω̂_raw (the `rate` cubic, no bias) at the node [rad/s].
+    pub rate_raw: Vec3,
 }
 
-/// The integration stage.
+/// The paper's pasted-cubic integration.
 #[derive(Clone, Copy, Debug)]
-pub struct Integrator {
+pub struct CubicIntegrator {
     n: usize,
     tq_s: f64,
     substeps: usize,
     pending: Ring<(Piece, u64), PENDING_CAPACITY>,
     active: Option<Active>,
-    /// Attitude at the start of the interval being integrated (the last boundary).
-    q_start: Quat,
-    /// Rotation over the last integrated interval (the coupled covariance's transition).
-    last_dq: Quat,
-    last_piece: Option<Piece>,
-    /// Real-time predictor state inside the interval being collected.
-    pred_sigma: Vec3,
+    /// The last step: its piece, its index inside the interval, σ at its start.
+    last: Option<(Piece, usize, Vec3)>,
 }
 
-impl Integrator {
-    /// `n` steps of `tq_s` per interval, `substeps` DP5 steps per Tq, starting at attitude `q0`.
+impl CubicIntegrator {
+    /// `n` steps of `tq_s` per interval, `substeps` DP5 steps per Tq.
     #[must_use]
-    pub fn new(n: usize, tq_s: f64, substeps: usize, q0: Quat) -> Self {
-        Self {
-            n,
-            tq_s,
-            substeps,
-            pending: Ring::new(),
-            active: None,
-            q_start: q0,
-            last_dq: Quat::IDENTITY,
-            last_piece: None,
-            pred_sigma: [0.0; 3],
-        }
-    }
-
-    /// The attitude at the last boundary.
-    #[must_use]
-    pub fn attitude(&self) -> Quat {
-        self.q_start
-    }
-
-    /// Sets the attitude at the current boundary (a correction or reset).
-    pub fn set_attitude(&mut self, q: Quat) {
-        self.q_start = q;
-    }
-
-    /// The rotation over the last integrated interval.
-    #[must_use]
-    pub fn last_rotation(&self) -> Quat {
-        self.last_dq
+    pub fn new(n: usize, tq_s: f64, substeps: usize) -> Self {
+        Self { n, tq_s, substeps, pending: Ring::new(), active: None, last: None }
     }
 
     /// True while an interval is being integrated or waits.
@@ -110,79 +110,56 @@ impl Integrator {
         let _ = self.pending.push((piece, k));
     }
 
-    /// Starts the next waiting interval when idle; returns its index and its start rate the first
-    /// time (None when busy already or nothing waits).
+    /// Starts the next waiting interval when idle: its first node and the rate there (None when
+    /// busy already or nothing waits).
     pub fn activate(&mut self) -> Option<(u64, Vec3)> {
         if self.active.is_some() {
             return None;
         }
         let (piece, k) = self.pending.pop()?;
         self.active = Some(Active { piece, k, j: 0, sigma: [0.0; 3] });
-        Some((k, piece.rate.start()))
+        Some((k * self.n as u64, piece.rate.start()))
     }
 
-    /// One DP5 step of the active interval with bias `b` [rad/s]. `want` tells which global sample
-    /// indices need an output inside the interval.
-    pub fn advance(&mut self, b: Vec3, want: impl Fn(u64) -> bool) -> Advance {
-        let Some(mut a) = self.active else { return Advance::Idle };
-        let tq = self.tq_s;
-        let cubic = a.piece.att;
+    fn dp5(&self, cubic: &crate::rate::cubic::Cubic, b: Vec3, tau0: f64, sigma: Vec3, span: f64) -> Vec3 {
         let mut rhs = |tau: f64, s: &[f64; 3]| mrp::sigma_dot(*s, vec3::add(cubic.eval(tau), b));
         let m = self.substeps;
-        let hs = tq / m as f64;
-        let tau0 = a.j as f64 * tq;
+        let hs = span / m as f64;
+        let mut out = sigma;
         for i in 0..m {
-            a.sigma = dopri5::step(&mut rhs, tau0 + i as f64 * hs, &a.sigma, hs);
+            out = dopri5::step(&mut rhs, tau0 + i as f64 * hs, &out, hs);
         }
-        a.j += 1;
-        let global = a.k * self.n as u64 + a.j as u64;
-        if a.j < self.n {
-            self.active = Some(a);
-            let output =
-                want(global).then(|| (self.q_start.mul(&mrp::to_quat(a.sigma)), a.piece.rate.eval(a.j as f64 * tq)));
-            return Advance::Inside { global, output };
-        }
-        self.active = None;
-        self.last_piece = Some(a.piece);
-        self.last_dq = mrp::to_quat(a.sigma);
-        let q = self.q_start.mul(&self.last_dq);
-        self.q_start = q.normalized().unwrap_or(self.q_start);
-        Advance::End { global, rate_end: a.piece.rate.end() }
+        out
     }
 
-    /// Real time, inside the interval being collected: advances the predictor over sample `s` (its
-    /// calibrated increment `raw`) with bias `b`; returns the predicted attitude at the sample's end
-    /// when `want` (an output is due there).
-    pub fn predict(&mut self, s: u64, raw: Vec3, b: Vec3, want: bool) -> Option<Quat> {
-        let n = self.n as u64;
-        let j = (s % n) as usize;
+    /// One DP5 step of the active interval with bias `b` [rad/s]; None when idle.
+    pub fn advance(&mut self, b: Vec3) -> Option<CubicStep> {
+        let mut a = self.active?;
         let tq = self.tq_s;
-        let to = self.n as f64 * tq;
-        let tau0 = j as f64 * tq;
-        let shape = self.last_piece.map(|p| p.att);
-        let mean = shape.map_or([0.0; 3], |c| vec3::scale(c.integral(to + tau0, to + tau0 + tq), 1.0 / tq));
-        let off = vec3::sub(vec3::scale(raw, 1.0 / tq), mean);
-        let mut rhs = |tau: f64, sg: &[f64; 3]| {
-            let base = shape.map_or([0.0; 3], |c| c.eval(to + tau));
-            mrp::sigma_dot(*sg, vec3::add(vec3::add(base, off), b))
-        };
-        let m = self.substeps;
-        let hs = tq / m as f64;
-        for i in 0..m {
-            self.pred_sigma = dopri5::step(&mut rhs, tau0 + i as f64 * hs, &self.pred_sigma, hs);
-        }
-        want.then(|| self.q_start.mul(&mrp::to_quat(self.pred_sigma)))
+        let start = a.sigma;
+        a.sigma = self.dp5(&a.piece.att, b, a.j as f64 * tq, a.sigma, tq);
+        self.last = Some((a.piece, a.j, start));
+        a.j += 1;
+        let node = a.k * self.n as u64 + a.j as u64;
+        let dq = mrp::to_quat(start).conj_mul(&mrp::to_quat(a.sigma));
+        let rate_raw = if a.j < self.n { a.piece.rate.eval(a.j as f64 * tq) } else { a.piece.rate.end() };
+        self.active = (a.j < self.n).then_some(a);
+        Some(CubicStep { node, dq, rate_raw })
     }
 
-    /// Real time: an interval was integrated exactly; the predictor restarts from its end.
-    pub fn reset_predictor(&mut self) {
-        self.pred_sigma = [0.0; 3];
+    /// The rotation over the first fraction τ of the last step, with bias `b`.
+    #[must_use]
+    pub fn partial(&self, tau: f64, b: Vec3) -> Quat {
+        let Some((piece, j, start)) = self.last else { return Quat::IDENTITY };
+        let tq = self.tq_s;
+        let end = self.dp5(&piece.att, b, j as f64 * tq, start, tau * tq);
+        mrp::to_quat(start).conj_mul(&mrp::to_quat(end))
     }
 
-    /// Forgets the motion (a restart after a long gap); the attitude is kept for the caller to drop.
+    /// Forgets the motion (a restart after a long gap).
     pub fn restart(&mut self) {
-        self.pred_sigma = [0.0; 3];
-        self.last_piece = None;
-        self.last_dq = Quat::IDENTITY;
+        self.active = None;
+        self.last = None;
+        self.pending.clear();
     }
 }

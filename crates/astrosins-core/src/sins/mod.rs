@@ -4,48 +4,54 @@
 //! |---|---|---|
 //! | configuration, defaults, validation | [`config`] | §2, §9 |
 //! | gyro time grid: gaps, fills, restarts | [`clock`] | — |
-//! | calibration, MRP form, Savitzky–Golay filter | [`front`] | §4 |
-//! | quarter sums, pasted cubic ω̂(t) per To | [`rate`] | §5 |
-//! | Dormand–Prince 5(4) of the MRP kinematics | [`integrate`] | §6 |
+//! | screening and calibration of the increments | [`front`] | eq. (1) |
+//! | the paper's SG filter of the increments in MRP form | [`filter`] | §4 |
+//! | rate ω̂ at the nodes; the paper's pasted cubic per To | [`rate`] | §5 |
+//! | strapdown or pasted-cubic Dormand–Prince integration | [`integrate`] | §6 |
 //! | Luenberger observer, gate, reset, drift forecast | [`correct`] | §7 |
 //! | estimates at Tp, counters | [`output`] | §6 |
 //!
-//! Per gyro sample: [`clock`] admits it → [`front`] calibrates and filters → [`rate`] closes an
-//! interval's cubics → [`integrate`] steps σ̇ = ¼B(σ)(ω̂ + b̂) once per Tq → at every boundary t_k
-//! [`correct`] applies the AS sample (or the forecast) → [`output`] queues the estimates at every Tp.
+//! Per gyro sample: [`clock`] admits it → [`front`] calibrates it → [`integrate`] advances the
+//! attitude node by node (t_g = t_start + g·Tq) → at every node [`correct`] uses the AS samples of
+//! (t_{g−1}, t_g], carried to t_g with the integrated rotation, or the forecast → [`output`] queues
+//! the estimates at every Tp (attitude, ω̂ from [`rate`] plus b̂, bias, 1σ).
 //!
-//! Latency (smoothed mode): the centred SG filter needs h = (window − 1)/2 samples ahead, the pasted
-//! cubic one more interval, and the integration runs one Tq step per pushed sample, so the estimate
-//! for t is emitted after the sample at about t + h·Tq + 2·To arrives (see docs/sins.md). Work per
-//! pushed sample is fixed: one SG evaluation, one DP5 step (six rate evaluations), and every N-th
-//! sample one cubic and one observer update; at start-up and on [`Sins::flush`] bounded bursts.
+//! Latency (smoothed mode): the estimate for t is emitted once the increments up to
+//! t + [`Sins::latency_s`] have arrived (the rate window's half width for the strapdown integration;
+//! h·Tq + 2·To for the paper's pasted cubic). Real time: zero. Work per pushed sample is fixed (one
+//! integration step, at most one rate evaluation and one observer update per AS sample), with
+//! bounded bursts at start-up and on [`Sins::flush`].
 //!
 //! Bad input never panics: a non-finite increment is replaced by the previous one (rate hold) and
-//! counted; a gyro time that does not advance is refused; up to N missing samples are filled by rate
-//! hold, a longer gap restarts the pipeline (attitude re-taken from the next valid AS sample unless it
-//! can be propagated); a non-finite or non-unit AS quaternion is refused (within `quat_norm_tol`
-//! it is renormalised). Every case is counted in [`Counters`]; no buffer drops anything silently.
+//! counted; a gyro time that does not advance is refused; up to N ≈ To/Tq missing samples are filled
+//! by rate hold, a longer gap restarts the pipeline (attitude re-taken from the next valid AS
+//! sample); a non-finite or non-unit AS quaternion is refused (within `quat_norm_tol` it is
+//! renormalised). Every case is counted in [`Counters`]; no buffer drops anything silently.
 
 pub mod clock;
 pub mod config;
 pub mod correct;
+pub mod filter;
 pub mod front;
 pub mod integrate;
 pub mod output;
 pub mod rate;
 
-pub use config::{ConfigError, Mode, SinsConfig, GAP_UPDATE_CHI2, MAX_INCREMENT_RAD, MAX_STEPS_PER_INTERVAL};
+pub use config::{
+    ConfigError, Integration, Mode, SinsConfig, GAP_UPDATE_CHI2, MAX_INCREMENT_RAD, MAX_STEPS_PER_INTERVAL,
+};
 pub use correct::STAR_CAPACITY;
 pub use output::{Counters, SinsEstimate, OUTPUT_CAPACITY};
 
 use crate::correct::luenberger::Luenberger;
 use crate::math::{vec3, Quat, Vec3};
 use clock::{Admit, Clock};
-use correct::{Attitude, CorrectionStage, StarRefusal};
+use correct::{Attitude, CorrectionStage, NodeStars, StarRefusal, STARS_PER_NODE};
+use filter::IncrementFilter;
 use front::Front;
-use integrate::{Advance, Integrator};
+use integrate::{CubicIntegrator, CubicStep, Strapdown};
 use output::Output;
-use rate::RateStage;
+use rate::{CubicRates, NodeRate, Piece};
 
 /// The outcome of a push.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,8 +62,8 @@ pub enum Status {
     BadIncrementReplaced,
     /// Samples were missing: filled by rate hold (count in [`Counters::gyro_filled`]).
     GapFilled,
-    /// A gap longer than To: the pipeline restarts at the next To boundary of the original grid
-    /// (samples before it are dropped; the attitude is re-taken from the next valid AS sample).
+    /// A gap longer than To: the pipeline restarts at the next node of the output grid (samples
+    /// before it are dropped; the attitude is re-taken from the next valid AS sample).
     Restarted,
     /// The time did not advance (or is not finite): sample refused.
     TimeNotIncreasing,
@@ -69,20 +75,30 @@ pub enum Status {
     Finished,
 }
 
+/// How the attitude moves from node to node.
+#[derive(Clone, Debug)]
+enum Motion {
+    /// Every increment integrated ([`Integration::Strapdown`]).
+    Strapdown { integ: Strapdown, rate: NodeRate, look_ahead: u64, next_step: u64 },
+    /// The paper's scheme ([`Integration::PastedCubic`]).
+    Cubic { filter: IncrementFilter, rates: CubicRates, integ: CubicIntegrator },
+}
+
 /// The streaming estimator. Fixed size, no heap.
 #[derive(Clone, Debug)]
 pub struct Sins {
     cfg: SinsConfig,
-    n: usize,
     p_out: u64,
     clock: Clock,
     front: Front,
-    rate: RateStage,
-    integ: Integrator,
+    motion: Motion,
     correct: CorrectionStage,
     output: Output,
+    /// Λ̂ at the last node processed.
+    q_node: Quat,
     attitude_known: bool,
-    first_boundary_done: bool,
+    /// The next node to process (0: none yet in this stretch).
+    next_node: u64,
     finished: bool,
     counters: Counters,
 }
@@ -94,22 +110,44 @@ impl Sins {
     /// A [`ConfigError`] naming the first invalid parameter.
     pub fn new(cfg: &SinsConfig) -> Result<Sins, ConfigError> {
         let d = cfg.validate()?;
-        let front = Front::new(&cfg.calibration, d.sg, cfg.mode, cfg.sg_in_integration).map_err(ConfigError::SavGol)?;
+        let motion = match cfg.integration {
+            Integration::Strapdown => {
+                // A rate polynomial of degree `sg_order` (the paper's SG of the increments) is an
+                // angle polynomial of degree `sg_order + 1`.
+                let rate = NodeRate::new(cfg.sg_window, cfg.sg_order + 1, cfg.mode == Mode::RealTime)
+                    .map_err(ConfigError::SavGol)?;
+                let integ = Strapdown;
+                let look_ahead = integ.look_ahead().max(rate.look_ahead());
+                Motion::Strapdown { integ, rate, look_ahead, next_step: 0 }
+            }
+            Integration::PastedCubic => Motion::Cubic {
+                filter: IncrementFilter::new(d.sg, cfg.sg_in_integration),
+                rates: CubicRates::new(d.n, cfg.to_s),
+                integ: CubicIntegrator::new(d.n, cfg.tq_s, cfg.dp5_substeps),
+            },
+        };
         Ok(Sins {
             cfg: *cfg,
-            n: d.n,
             p_out: d.p_out,
-            clock: Clock::new(cfg.tq_s, d.n),
-            front,
-            rate: RateStage::new(d.n, cfg.to_s, cfg.mode),
-            integ: Integrator::new(d.n, cfg.tq_s, cfg.dp5_substeps, d.q0),
-            correct: CorrectionStage::new(cfg),
+            clock: Clock::new(cfg.tq_s, d.n, Self::grid_steps(cfg, d.n, d.p_out)),
+            front: Front::new(&cfg.calibration),
+            motion,
+            correct: CorrectionStage::new(cfg, d.n),
             output: Output::default(),
+            q_node: d.q0,
             attitude_known: d.attitude_known,
-            first_boundary_done: false,
+            next_node: 0,
             finished: false,
             counters: Counters::default(),
         })
+    }
+
+    /// Samples per restart-alignment step: the To grid of the pasted cubic, else the output grid.
+    fn grid_steps(cfg: &SinsConfig, n: usize, p_out: u64) -> u64 {
+        match cfg.integration {
+            Integration::PastedCubic => n as u64,
+            Integration::Strapdown => p_out,
+        }
     }
 
     /// The configuration.
@@ -137,20 +175,17 @@ impl Sins {
         self.correct.observer()
     }
 
-    /// Latency [s] between a sample's time and the push that emits its estimate, at most
-    /// (smoothed: h·Tq + 2·To; real time: 0 — the estimate for t is emitted by the push of the
-    /// gyro sample at t).
+    /// Latency [s] between a node's time and the push that emits its estimate, at most.
     #[must_use]
     pub fn latency_s(&self) -> f64 {
-        match self.cfg.mode {
-            Mode::Smoothed => self.front.half() as f64 * self.cfg.tq_s + 2.0 * self.cfg.to_s,
-            Mode::RealTime => 0.0,
+        match &self.motion {
+            Motion::Strapdown { look_ahead, .. } => *look_ahead as f64 * self.cfg.tq_s,
+            Motion::Cubic { filter, .. } => filter.half() as f64 * self.cfg.tq_s + 2.0 * self.cfg.to_s,
         }
     }
 
-    /// Pushes an AS sample: the measured body quaternion at `t_s` (on the To grid of the gyro clock
-    /// to within Tq/4; off-grid samples are never matched, and counted). `valid = false` samples
-    /// are ignored.
+    /// Pushes an AS sample: the measured body quaternion at `t_s`, anywhere on the gyro clock (it is
+    /// used at the first gyro node at or after `t_s`). `valid = false` samples are ignored.
     pub fn push_star(&mut self, t_s: f64, q_meas: Quat, valid: bool) -> Status {
         if self.finished {
             return Status::Finished;
@@ -219,8 +254,8 @@ impl Sins {
         status
     }
 
-    /// Ends the stream: filters the last samples with the edge SG coefficients, closes the last
-    /// complete interval and integrates everything pending (the incomplete last interval is dropped).
+    /// Ends the stream: integrates everything pending with the edge windows (the paper's scheme
+    /// drops the incomplete last interval).
     pub fn flush(&mut self) {
         if self.finished {
             return;
@@ -234,144 +269,203 @@ impl Sins {
         self.output.pop()
     }
 
-    fn flush_pipeline(&mut self) {
-        self.front.finish();
-        self.drain_front();
-        if let Some((piece, k)) = self.rate.finish() {
-            self.enqueue(piece, k);
-        }
-        while self.integ.busy() {
-            self.step();
-        }
-    }
-
     fn restart(&mut self, new_start_s: f64) {
         self.flush_pipeline();
         self.clock.restart(new_start_s);
         self.front.restart();
-        self.rate.restart();
-        self.integ.restart();
-        self.first_boundary_done = false;
+        match &mut self.motion {
+            Motion::Strapdown { next_step, .. } => *next_step = 0,
+            Motion::Cubic { filter, rates, integ } => {
+                filter.restart();
+                rates.restart();
+                integ.restart();
+            }
+        }
+        self.correct.restart();
+        self.next_node = 0;
         // The attitude cannot be carried across the gap without increments.
         self.attitude_known = false;
         self.counters.restarts += 1;
     }
 
-    /// One calibrated increment into the front end (and everything downstream).
+    /// One calibrated increment into the front end, and everything downstream it makes ready.
     fn ingest(&mut self, raw: Vec3) {
-        if self.cfg.mode == Mode::RealTime && self.clock.samples() == 0 && !self.first_boundary_done {
-            // Real time: the first boundary (t_0) is processed before any estimate inside interval 0.
-            self.first_boundary_done = true;
-            let t0 = self.clock.t_start();
-            self.boundary(t0, vec3::scale(raw, 1.0 / self.cfg.tq_s));
-        }
         self.clock.tick();
         self.front.push(raw);
-        self.drain_front();
-        match self.cfg.mode {
-            Mode::Smoothed => {
-                self.step();
-                // Catch up when more than one interval waits (start-up bursts).
-                while self.integ.pending() >= 2 {
-                    self.step();
+        match self.motion {
+            Motion::Strapdown { .. } => self.advance_strapdown(false),
+            Motion::Cubic { .. } => {
+                if let Motion::Cubic { filter, .. } = &mut self.motion {
+                    filter.push(raw);
+                }
+                self.drain_filter();
+                self.cubic_step();
+                while matches!(&self.motion, Motion::Cubic { integ, .. } if integ.pending() >= 2) {
+                    self.cubic_step();
                 }
             }
-            Mode::RealTime => self.realtime_after(raw),
         }
     }
 
-    /// Moves every filtered increment the front end has ready into the rate stage.
-    fn drain_front(&mut self) {
-        while let Some(f) = self.front.next_filtered() {
-            if let Some((piece, k)) = self.rate.push(&f) {
+    fn flush_pipeline(&mut self) {
+        match self.motion {
+            Motion::Strapdown { .. } => self.advance_strapdown(true),
+            Motion::Cubic { .. } => {
+                if let Motion::Cubic { filter, .. } = &mut self.motion {
+                    filter.finish();
+                }
+                self.drain_filter();
+                let piece = match &mut self.motion {
+                    Motion::Cubic { rates, .. } => rates.finish(),
+                    Motion::Strapdown { .. } => None,
+                };
+                if let Some((piece, k)) = piece {
+                    self.enqueue(piece, k);
+                }
+                while matches!(&self.motion, Motion::Cubic { integ, .. } if integ.busy()) {
+                    self.cubic_step();
+                }
+            }
+        }
+    }
+
+    /// Strapdown: every step whose look-ahead has arrived (all of them at the end of a stretch).
+    fn advance_strapdown(&mut self, finishing: bool) {
+        let count = self.front.count();
+        loop {
+            let (integ, look_ahead, s) = match &self.motion {
+                Motion::Strapdown { integ, look_ahead, next_step, .. } => (*integ, *look_ahead, *next_step),
+                Motion::Cubic { .. } => return,
+            };
+            let ready = if finishing { s < count } else { s + 1 + look_ahead <= count };
+            if !ready {
+                return;
+            }
+            if self.next_node == 0 {
+                self.on_node(0, Quat::IDENTITY, true, NodeSource::Strapdown);
+            }
+            let b = self.correct.bias_rad_s();
+            let tq = self.cfg.tq_s;
+            let front = &self.front;
+            let dq = integ.step(s, |i| vec3::axpy(front.increment(i), tq, b));
+            if let Motion::Strapdown { next_step, .. } = &mut self.motion {
+                *next_step = s + 1;
+            }
+            self.on_node(s + 1, dq, false, NodeSource::Strapdown);
+        }
+    }
+
+    /// Moves every filtered increment the paper's filter has ready into its cubics.
+    fn drain_filter(&mut self) {
+        loop {
+            let piece = match &mut self.motion {
+                Motion::Cubic { filter, rates, .. } => match filter.next_filtered() {
+                    Some(f) => rates.push(&f),
+                    None => return,
+                },
+                Motion::Strapdown { .. } => return,
+            };
+            if let Some((piece, k)) = piece {
                 self.enqueue(piece, k);
             }
         }
     }
 
-    fn enqueue(&mut self, piece: rate::Piece, k: u64) {
-        if self.integ.is_full() {
+    fn enqueue(&mut self, piece: Piece, k: u64) {
+        let mut guard = 0;
+        while matches!(&self.motion, Motion::Cubic { integ, .. } if integ.is_full())
+            && guard < 4 * MAX_STEPS_PER_INTERVAL
+        {
             // Cannot happen with the catch-up loop; finish the oldest rather than drop data.
-            let mut guard = 0;
-            while self.integ.is_full() && guard < 4 * MAX_STEPS_PER_INTERVAL {
-                self.step();
-                guard += 1;
-            }
+            self.cubic_step();
+            guard += 1;
         }
-        self.integ.enqueue(piece, k);
-    }
-
-    /// Real-time mode after sample s: when it closed an interval, integrate that interval exactly
-    /// now (a bounded burst of N DP5 steps) and process its end boundary; otherwise advance the
-    /// zero-latency predictor by one step.
-    fn realtime_after(&mut self, raw: Vec3) {
-        if self.integ.busy() {
-            let mut guard = 0;
-            while self.integ.busy() && guard < 4 * MAX_STEPS_PER_INTERVAL {
-                self.step();
-                guard += 1;
-            }
-            self.integ.reset_predictor();
-            return;
-        }
-        let Some(s) = self.clock.samples().checked_sub(1) else { return };
-        let b = self.correct.bias_rad_s();
-        let global = s + 1;
-        let want = self.attitude_known && global % self.p_out == 0;
-        if let Some(q) = self.integ.predict(s, raw, b, want) {
-            let t = self.clock.time_of(global);
-            // Rate at t: the causal SG fit of the increments evaluated half a sample after the newest
-            // increment's centre (the extrapolated cubic's slope is too noisy for the rate).
-            let w = vec3::add(vec3::scale(self.front.causal_rate_increment(), 1.0 / self.cfg.tq_s), b);
-            self.emit_estimate(t, q, w, false);
+        if let Motion::Cubic { integ, .. } = &mut self.motion {
+            integ.enqueue(piece, k);
         }
     }
 
-    /// One DP5 step of the interval being integrated (starting the next pending one if idle).
-    fn step(&mut self) {
-        if let Some((k, rate_start)) = self.integ.activate() {
-            if !self.first_boundary_done {
-                self.first_boundary_done = true;
-                let t0 = self.clock.time_of(k * self.n as u64);
-                self.boundary(t0, rate_start);
+    /// One DP5 step of the paper's integration (starting the next pending interval if idle).
+    fn cubic_step(&mut self) {
+        let b = self.correct.bias_rad_s();
+        let Motion::Cubic { integ, .. } = &mut self.motion else { return };
+        let start = integ.activate();
+        let step = integ.advance(b);
+        if let Some((node, rate_start)) = start {
+            if self.next_node == 0 {
+                self.on_node(node, Quat::IDENTITY, true, NodeSource::Rate(rate_start));
             }
         }
+        if let Some(CubicStep { node, dq, rate_raw }) = step {
+            self.on_node(node, dq, false, NodeSource::Rate(rate_raw));
+        }
+    }
+
+    /// The AS samples of node `g` carried to it (measured attitude at the node).
+    fn carried_stars(&self, stars: &NodeStars, dq: &Quat, t_prev: f64) -> [Option<Quat>; STARS_PER_NODE] {
+        let mut out = [None; STARS_PER_NODE];
+        let tq = self.cfg.tq_s;
         let b = self.correct.bias_rad_s();
-        let smoothed_output = self.cfg.mode == Mode::Smoothed && self.attitude_known;
-        let p_out = self.p_out;
-        match self.integ.advance(b, |global| smoothed_output && global % p_out == 0) {
-            Advance::Idle => {}
-            Advance::Inside { global, output } => {
-                if let Some((q, rate)) = output {
-                    let t = self.clock.time_of(global);
-                    self.emit_estimate(t, q, vec3::add(rate, b), false);
+        for (slot, s) in out.iter_mut().zip(stars.iter()) {
+            let tau = ((s.t_s - t_prev) / tq).clamp(0.0, 1.0);
+            // ΔΛ(t_k → t_g) = ΔΛ(t_{g−1} → t_k)~ ∘ ΔΛ(t_{g−1} → t_g).
+            let partial = match &self.motion {
+                Motion::Strapdown { integ, next_step, .. } => {
+                    let front = &self.front;
+                    integ.partial(next_step.saturating_sub(1), tau, |i| vec3::axpy(front.increment(i), tq, b))
                 }
+                Motion::Cubic { integ, .. } => integ.partial(tau, b),
+            };
+            *slot = Some(s.q.mul(&partial.conj_mul(dq)).normalized().unwrap_or(s.q));
+        }
+        out
+    }
+
+    /// ω̂_raw at node `g` (no bias).
+    fn node_rate(&self, g: u64, source: NodeSource) -> Vec3 {
+        match (source, &self.motion) {
+            (NodeSource::Rate(w), _) => w,
+            (NodeSource::Strapdown, Motion::Strapdown { rate, .. }) => {
+                let front = &self.front;
+                rate.rate_at(g, front.count(), self.cfg.tq_s, |i| front.increment(i))
             }
-            Advance::End { global, rate_end } => {
-                let t = self.clock.time_of(global);
-                self.boundary(t, rate_end);
-            }
+            (NodeSource::Strapdown, Motion::Cubic { .. }) => [0.0; 3],
         }
     }
 
-    /// Processing at the interval boundary t_k: correction (or forecast), then the output at t_k.
-    fn boundary(&mut self, t: f64, omega_raw: Vec3) {
-        // No time update at the very first boundary after a (re)start (its prior needs none).
-        let propagate = t > self.clock.t_start() + 0.5 * self.cfg.tq_s;
-        let mut att = Attitude { q: self.integ.attitude(), known: self.attitude_known };
-        let last_dq = self.integ.last_rotation();
-        let corrected = self.correct.at_boundary(t, omega_raw, propagate, &last_dq, &mut att, &mut self.counters);
-        self.integ.set_attitude(att.q);
+    /// Node `g` reached by a step of rotation `dq` (`first`: the first node of a stretch): the
+    /// attitude there, the AS samples of (t_{g−1}, t_g], the observer, the output.
+    fn on_node(&mut self, g: u64, dq: Quat, first: bool, source: NodeSource) {
+        self.next_node = g + 1;
+        if !first {
+            self.q_node = self.q_node.mul(&dq).normalized().unwrap_or(self.q_node);
+        }
+        let t = self.clock.time_of(g);
+        let t_prev = (!first).then(|| self.clock.time_of(g - 1));
+        let stars = self.correct.stars_for_node(t_prev, t);
+        let measured = if stars.is_empty() {
+            [None; STARS_PER_NODE]
+        } else {
+            self.carried_stars(&stars, &dq, t_prev.unwrap_or(t))
+        };
+        let mut att = Attitude { q: self.q_node, known: self.attitude_known };
+        let rate_now = self.node_rate_lazy(g, source, &measured);
+        let corrected = self.correct.at_node(t, &dq, first, &measured, || rate_now, &mut att, &mut self.counters);
+        self.q_node = att.q;
         self.attitude_known = att.known;
-        if self.attitude_known && self.is_grid_time(t) {
-            let w = vec3::add(omega_raw, self.correct.bias_rad_s());
+        if self.attitude_known && g % self.p_out == 0 {
+            let w = vec3::add(self.node_rate(g, source), self.correct.bias_rad_s());
             self.emit_estimate(t, att.q, w, corrected);
         }
     }
 
-    fn is_grid_time(&self, t: f64) -> bool {
-        let g = libm::round((t - self.clock.t_start()) / self.cfg.tq_s);
-        g >= 0.0 && (g as u64) % self.p_out == 0
+    /// The node rate when the correction will need it (an AS sample at the node), else zero.
+    fn node_rate_lazy(&self, g: u64, source: NodeSource, measured: &[Option<Quat>; STARS_PER_NODE]) -> Vec3 {
+        if measured.iter().any(Option::is_some) {
+            self.node_rate(g, source)
+        } else {
+            [0.0; 3]
+        }
     }
 
     fn emit_estimate(&mut self, t: f64, q: Quat, w: Vec3, corrected: bool) {
@@ -386,4 +480,11 @@ impl Sins {
             bias_sigma_rad_s: obs.bias_sigma_rad_s(),
         });
     }
+}
+
+/// Where a node's rate comes from: the strapdown rate filter, or given (the paper's cubic).
+#[derive(Clone, Copy, Debug)]
+enum NodeSource {
+    Strapdown,
+    Rate(Vec3),
 }
