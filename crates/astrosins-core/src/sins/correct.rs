@@ -70,6 +70,19 @@ pub enum StarRefusal {
     Late,
 }
 
+/// What the correction stage sees at a node.
+#[derive(Clone, Copy, Debug)]
+pub struct NodeInput {
+    /// Node time [s].
+    pub t_s: f64,
+    /// Rotation of the step that reached the node (identity for the first node of a stretch).
+    pub dq: Quat,
+    /// The first node of a stretch (no time update).
+    pub first: bool,
+    /// The AS attitudes carried to the node.
+    pub measured: [Option<Quat>; STARS_PER_NODE],
+}
+
 /// The attitude the correction acts on: Λ̂ at the node and whether it is known yet.
 #[derive(Clone, Copy, Debug)]
 pub struct Attitude {
@@ -213,20 +226,18 @@ impl CorrectionStage {
         k * sd
     }
 
-    /// Processing at a node at `t` reached by a step that turned the body by `dq` (identity for the
-    /// first node of a stretch). `measured` are the AS attitudes carried to the node; `omega_raw`
-    /// gives the reconstructed rate there without the bias (asked only when needed). Returns true
-    /// when the attitude was corrected or reset at `t`.
+    /// Processing at a node (`node`): time update, the AS samples carried to it, or the forecast.
+    /// `omega_raw` gives the reconstructed rate there without the bias (asked only when needed).
+    /// Returns true when the attitude was corrected or reset at the node.
     pub fn at_node(
         &mut self,
-        t: f64,
-        dq: &Quat,
-        first: bool,
-        measured: &[Option<Quat>; STARS_PER_NODE],
+        node: &NodeInput,
         omega_raw: impl FnOnce() -> Vec3,
         att: &mut Attitude,
         counters: &mut Counters,
     ) -> bool {
+        let NodeInput { t_s: t, dq, first, measured } = node;
+        let (t, first) = (*t, *first);
         if !first {
             self.acc_dq = self.acc_dq.mul(dq);
             self.acc_dt_s += self.tq_s;

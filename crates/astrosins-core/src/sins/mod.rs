@@ -46,7 +46,7 @@ pub use output::{Counters, SinsEstimate, OUTPUT_CAPACITY};
 use crate::correct::luenberger::Luenberger;
 use crate::math::{vec3, Quat, Vec3};
 use clock::{Admit, Clock};
-use correct::{Attitude, CorrectionStage, NodeStars, StarRefusal, STARS_PER_NODE};
+use correct::{Attitude, CorrectionStage, NodeInput, NodeStars, StarRefusal, STARS_PER_NODE};
 use filter::IncrementFilter;
 use front::Front;
 use integrate::{CubicIntegrator, CubicStep, Strapdown};
@@ -75,8 +75,9 @@ pub enum Status {
     Finished,
 }
 
-/// How the attitude moves from node to node.
+/// How the attitude moves from node to node. Both variants live inline (no heap in the core).
 #[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
 enum Motion {
     /// Every increment integrated ([`Integration::Strapdown`]).
     Strapdown { integ: Strapdown, rate: NodeRate, look_ahead: u64, next_step: u64 },
@@ -450,7 +451,8 @@ impl Sins {
         };
         let mut att = Attitude { q: self.q_node, known: self.attitude_known };
         let rate_now = self.node_rate_lazy(g, source, &measured);
-        let corrected = self.correct.at_node(t, &dq, first, &measured, || rate_now, &mut att, &mut self.counters);
+        let input = NodeInput { t_s: t, dq, first, measured };
+        let corrected = self.correct.at_node(&input, || rate_now, &mut att, &mut self.counters);
         self.q_node = att.q;
         self.attitude_known = att.known;
         if self.attitude_known && g % self.p_out == 0 {
