@@ -1,0 +1,159 @@
+//! Noise characterization (allan.rs, star_noise.rs) against analytic truth: exact motion removal,
+//! the motion-removed Allan basis against white and quantization noise, the fit on an exact model,
+//! and the star noise of an anisotropic head with a gyro bias and outliers.
+
+use astrosins_calib::allan::{
+    fit_noise_terms, ieee952_basis, motion_removed, motion_removed_basis, overlapping_avar_clipped, TERMS,
+};
+use astrosins_calib::star_noise::{estimate_star_noise, second_differences, GyroTrack, EDF_PER_TRIPLE};
+use astrosins_core::calibration::GyroCalibration;
+use astrosins_core::math::{Quat, Vec3};
+
+/// SplitMix64 + Box–Muller: a reproducible Gaussian source for the tests.
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let u = self.uniform().max(1e-300);
+        (-2.0 * u.ln()).sqrt() * (2.0 * core::f64::consts::PI * self.uniform()).cos()
+    }
+}
+
+/// A measured σ² against its expectation: within Z standard errors of a χ² with `edf` degrees.
+const Z: f64 = 4.0;
+
+#[test]
+fn quadratic_rate_is_removed_exactly() {
+    let tq = 1.0 / 32.0;
+    // Increments of a rate 0.1 + 0.05 t − 0.01 t² [rad/s]: exact integrals over each interval.
+    let th = |t: f64| 0.1 * t + 0.025 * t * t - 0.01 / 3.0 * t * t * t;
+    let d: Vec<f64> = (1..2000).map(|s| th(s as f64 * tq) - th((s - 1) as f64 * tq)).collect();
+    let r = motion_removed(&d, 16);
+    let worst = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let scale = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    // Rounding of the increments themselves (≈ 1e-16 of the ≈ 800 rad angle they are differences of).
+    assert!(worst < 1e-10 * scale, "residual of a quadratic rate {worst:e} rad of {scale:e}");
+}
+
+#[test]
+fn motion_removed_basis_matches_white_and_quantization_noise() {
+    let tq = 1.0 / 64.0;
+    // σ = LSB: the rounding error is uniform and white (its characteristic function at 2π/LSB is
+    // e^{−2π²} ≈ 3e-9), the textbook quantization noise Q = LSB/√12.
+    let (sigma, lsb) = (2e-7, 2e-7);
+    let mut rng = Rng(7);
+    let n = 400_000;
+    // White increments plus the quantizer of the accumulated angle (error e_s − e_{s−1}).
+    let (mut acc, mut out_prev) = (0.0f64, 0.0f64);
+    let d: Vec<f64> = (0..n)
+        .map(|_| {
+            acc += sigma * rng.normal() + 3e-4; // a constant rate passes through untouched
+            let out = (acc / lsb).round() * lsb;
+            let inc = out - out_prev;
+            out_prev = out;
+            inc
+        })
+        .collect();
+    let half = 32;
+    let r = motion_removed(&d, half);
+    let q2 = lsb * lsb / 12.0;
+    let n2 = sigma * sigma / tq;
+    for (p, _) in overlapping_avar_clipped(&r, tq, &[1, 2, 4, 8], None) {
+        let b = motion_removed_basis(tq, p.m, half);
+        let expect = b[0] * q2 + b[1] * n2;
+        let edf = 36.0 / 70.0 * p.n_terms as f64 / p.m as f64; // conservative: overlap shares data
+        let rel = (p.avar / expect - 1.0).abs();
+        assert!(rel < Z * (2.0 / edf).sqrt(), "m = {}: σ² {:e} vs {:e} ({rel:.4})", p.m, p.avar, expect);
+    }
+}
+
+#[test]
+fn fit_recovers_an_exact_model() {
+    let tau0 = 0.01;
+    let factors: Vec<usize> = (0..16).map(|k| 1usize << k).collect();
+    let truth = [1e-14, 4e-12, 1e-12, 3e-15];
+    let basis: Vec<[f64; TERMS]> = factors.iter().map(|m| ieee952_basis(*m as f64 * tau0)).collect();
+    let avar: Vec<f64> = basis.iter().map(|b| (0..TERMS).map(|j| b[j] * truth[j]).sum()).collect();
+    let fit = fit_noise_terms(&avar, &basis, 1 << 18, &factors, [true; TERMS], 1.0);
+    for j in 0..TERMS {
+        assert!((fit.coef[j] / truth[j] - 1.0).abs() < 1e-9, "term {j}: {:e} vs {:e}", fit.coef[j], truth[j]);
+    }
+    // A term absent from the data is held at zero, never negative.
+    let mut t2 = truth;
+    t2[2] = 0.0;
+    let avar2: Vec<f64> = basis.iter().map(|b| (0..TERMS).map(|j| b[j] * t2[j]).sum()).collect();
+    let fit2 = fit_noise_terms(&avar2, &basis, 1 << 18, &factors, [true; TERMS], 1.0);
+    assert!(fit2.coef.iter().all(|c| *c >= 0.0) && fit2.coef[2] < 1e-20, "{:?}", fit2.coef);
+}
+
+fn rotvec_to_quat(v: Vec3) -> Quat {
+    Quat::from_rotvec(v)
+}
+
+#[test]
+fn star_noise_of_an_anisotropic_head_with_bias_and_outliers() {
+    let tq = 1.0 / 32.0;
+    let n = 32 * 600; // 600 s
+    let arw = 0.05 * 4.848e-6; // rad/√s
+    let bias = [1.0 * 4.848e-6, -0.8 * 4.848e-6, 0.3 * 4.848e-6];
+    let rate = [0.002, 0.006, -0.001]; // rad/s, constant
+    let mut rng = Rng(11);
+    let t: Vec<f64> = (1..=n).map(|s| s as f64 * tq).collect();
+    let d: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            let mut x = [0.0; 3];
+            for a in 0..3 {
+                x[a] = (rate[a] - bias[a]) * tq + arw * tq.sqrt() * rng.normal();
+            }
+            x
+        })
+        .collect();
+    // True attitude: constant body rate from identity (exact exponential).
+    let truth = |t: f64| rotvec_to_quat([rate[0] * t, rate[1] * t, rate[2] * t]);
+    // Body-axes noise: σ = (0.5, 0.5, 3)″ about a boresight along (1, 1, 0)/√2 (head z).
+    let (c, s) = (0.5f64.sqrt(), 0.5f64.sqrt());
+    let axes = [[c, -s, 0.0], [0.0, 0.0, 1.0], [s, c, 0.0]]; // rows: head x, y, z in body axes
+    let sig = [0.5 * 4.848e-6, 0.5 * 4.848e-6, 3.0 * 4.848e-6];
+    let ts: Vec<f64> = (0..4 * 600).map(|k| k as f64 * 0.25).collect();
+    let qs: Vec<Quat> = ts
+        .iter()
+        .enumerate()
+        .map(|(k, &tk)| {
+            let mut nb = [0.0; 3];
+            for h in 0..3 {
+                let z = sig[h] * rng.normal();
+                for a in 0..3 {
+                    nb[a] += axes[h][a] * z;
+                }
+            }
+            if k % 200 == 77 {
+                nb[0] += 60.0 * 4.848e-6; // outliers
+            }
+            truth(tk).mul(&rotvec_to_quat(nb))
+        })
+        .collect();
+    let track = GyroTrack::new(&t, &d, &GyroCalibration::default()).unwrap();
+    let tr = second_differences(&track, &ts, &qs);
+    assert!(tr.len() > 2000);
+    let est = estimate_star_noise(&tr, arw * arw, 0.0, 0.0);
+    assert!(est.n_clipped >= 3 * 10, "outliers clipped: {}", est.n_clipped);
+    let edf = EDF_PER_TRIPLE * (est.n_triples - est.n_clipped) as f64;
+    for h in 0..3 {
+        // The variance along each head axis against its truth, Z standard errors of the EDF.
+        let a = axes[h];
+        let v: f64 = (0..3).map(|i| (0..3).map(|j| a[i] * est.cov_rad2[i][j] * a[j]).sum::<f64>()).sum();
+        let rel = v / (sig[h] * sig[h]) - 1.0;
+        assert!(rel.abs() < Z * (2.0 / edf).sqrt() + 0.02, "head axis {h}: σ² rel. error {rel:.4}");
+    }
+    // The largest principal axis is the boresight.
+    let bore = [est.principal_axes[0][2], est.principal_axes[1][2], est.principal_axes[2][2]];
+    let cosang = (bore[0] * axes[2][0] + bore[1] * axes[2][1] + bore[2] * axes[2][2]).abs();
+    assert!(cosang > 0.999, "boresight off by {:.3} rad", cosang.acos());
+    assert!(!est.rate_gain_significant, "no rate gain in the data, found {}", est.rate_gain_per_deg_s);
+}
