@@ -166,7 +166,11 @@ def estimate(
         str, typer.Option(help=f"{', '.join(METHODS)}: sins is the paper's method; the others need --star.")
     ] = "sins",
     config: Annotated[
-        Path | None, typer.Option(help="Estimator configuration TOML (\\[sensors], \\[sins], \\[mekf] tables).")
+        Path | None,
+        typer.Option(
+            help="Estimator configuration TOML (\\[sensors], \\[sins], \\[mekf] tables) "
+            "[default: the noise learned from this telemetry, as astrosins characterize]."
+        ),
     ] = None,
     initial_quaternion: Annotated[
         str | None,
@@ -197,6 +201,14 @@ def estimate(
             io.check_same_clock(g, s, gyro, star)
         q0 = est_mod.parse_quaternion(initial_quaternion) if initial_quaternion else None
         conf = cfg.load_config(config)
+        if config is None:
+            from astrosins import characterize as ch_mod
+
+            learned = ch_mod.characterize(g, s)
+            conf = cfg.EstimatorConfig(noise=learned.noise)
+            noise_lines = [f"warning: {w}" for w in learned.warnings] + [ch_mod.summary_line(learned)]
+        else:
+            noise_lines = [f"noise: from {config}"]
         cal = None
         if calibration is not None:
             from astrosins.calibrate import read_calibration_json
@@ -210,9 +222,55 @@ def estimate(
         except GyroGapError as exc:
             raise ValueError(f"{gyro}: {exc}") from None
         io.write_estimate(out, result)
+    for line in noise_lines:
+        typer.echo(line, err=True)
     if info.get("retimed"):
         console.print(f"{star}: {info['retimed']} star samples retimed onto the gyro clock")
     console.print(f"wrote {out}: {len(result)} estimates ({method})")
+
+
+@app.command()
+def characterize(
+    gyro: Annotated[Path, typer.Option(help="Gyro telemetry (t, dtheta_x..z).")],
+    out: Annotated[Path, typer.Option(help="Noise configuration TOML to write (for estimate --config).")],
+    star: Annotated[Path | None, typer.Option(help="Star-tracker telemetry (t, q0..q3, optional valid, head).")] = None,
+    figure: Annotated[
+        Path | None, typer.Option(help="Allan-deviation figure (PNG) [default: beside --out, *_allan.png].")
+    ] = None,
+    static: Annotated[
+        bool, typer.Option(help="A bench recording without motion: raw Allan deviation, Q, N, B and K fitted.")
+    ] = False,
+) -> None:
+    """Learn the gyro (Allan deviation) and star-tracker noise from the telemetry; writes a --config TOML."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from astrosins import characterize as ch_mod
+    from astrosins import io, noise_report
+
+    fig_path = figure if figure is not None else out.with_name(out.stem + "_allan.png")
+    with _user_errors("characterize"):
+        io.check_output_file(out, inputs=(gyro, star))
+        io.check_output_file(fig_path, inputs=(gyro, star, out))
+        g = io.read_gyro(gyro)
+        s = None
+        if star is not None:
+            s = io.read_star(star)
+            io.check_same_clock(g, s, gyro, star)
+        result = ch_mod.characterize(g, s, static=static)
+        sources = f"gyro {gyro}" + (f", star {star}" if star is not None else "")
+        noise_report.write_toml(out, result, sources)
+        if result.gyro is not None:
+            noise_report.plot_allan(result, fig_path)
+    for w in result.warnings:
+        typer.echo(f"warning: {w}", err=True)
+    table = Table(title="Noise learned from the telemetry")
+    for col in ("quantity", "value", "interval / note"):
+        table.add_column(col, justify="right" if col == "value" else "left")
+    for row in noise_report.summary_rows(result):
+        table.add_row(*(escape(c) for c in row))
+    _wide_console().print(table)
+    console.print(f"wrote {out}" + (f" and {fig_path}" if result.gyro is not None else ""))
 
 
 @app.command()

@@ -7,11 +7,18 @@ Layout (every table optional)::
                                     #  with tq_s, the per-increment 1σ of eq. (1)'s δ_s)
     rrw_arcsec_s_rt_s = 1e-4        # gyro rate random walk ["/s/√s]
     star_noise_arcsec = 0.33        # AS noise, 1σ per axis ["]
+    star_rate_noise_gain_per_deg_s = 0.0   # k of σ(ω) = σ(1 + k|ω|[°/s]) (the MEKF's; 0 = off)
+    [sensors.heads.0]               # per-head AS noise for the MEKF, the [mekf.heads.N] layout:
+    q_bh = [1.0, 0.0, 0.0, 0.0]     #  mounting quaternion (head z = boresight)
+    noise_arcsec = [0.5, 0.5, 4.0]  #  1σ about the head x, y, z axes ["]
 
     [sins]                          # astrosins.sins.SinsConfig fields
     [mekf]                          # astrosins.baselines.MekfConfig fields
+    [characterize]                  # what ``astrosins characterize`` measured (fitted values and
+                                    #  their intervals): information, accepted and not used
 
-Defaults are those of the paper's scenario (:meth:`SensorNoise.paper_default`). An unknown table or
+``[mekf] heads`` and ``[mekf] star_rate_noise_gain_per_deg_s``, when given, take precedence over
+the ``[sensors]`` ones. Defaults are those of the paper's scenario (:meth:`SensorNoise.paper_default`). An unknown table or
 key is an error that names it.
 """
 
@@ -27,8 +34,16 @@ import tomllib
 from astrosins.telemetry import Calibration, SensorNoise, Telemetry
 
 RAD_PER_ARCSEC = math.pi / 180.0 / 3600.0
-TABLES = ("sensors", "sins", "mekf")
-SENSOR_KEYS = ("arw_arcsec_rt_s", "noise_arcsec_per_increment", "tq_s", "rrw_arcsec_s_rt_s", "star_noise_arcsec")
+TABLES = ("sensors", "sins", "mekf", "characterize")
+SENSOR_KEYS = (
+    "arw_arcsec_rt_s",
+    "noise_arcsec_per_increment",
+    "tq_s",
+    "rrw_arcsec_s_rt_s",
+    "star_noise_arcsec",
+    "star_rate_noise_gain_per_deg_s",
+    "heads",
+)
 
 
 class ConfigError(ValueError):
@@ -75,7 +90,19 @@ def noise_from_table(table: dict[str, Any], where: str = "config") -> SensorNois
     star = d.star_noise_rad
     if "star_noise_arcsec" in table:
         star = _positive(where, "star_noise_arcsec", table["star_noise_arcsec"]) * RAD_PER_ARCSEC
-    return SensorNoise(arw, rrw, star)
+    gain = 0.0
+    if "star_rate_noise_gain_per_deg_s" in table:
+        gain = _positive(where, "star_rate_noise_gain_per_deg_s", table["star_rate_noise_gain_per_deg_s"])
+    heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()
+    if "heads" in table:
+        from astrosins.baselines import MekfConfig
+
+        try:
+            parsed = MekfConfig.from_toml({"heads": table["heads"]}, "[sensors]").heads
+        except ValueError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+        heads = tuple((i, h.q_bh, h.noise_arcsec) for i, h in sorted(parsed.items()))
+    return SensorNoise(arw, rrw, star, heads, gain)
 
 
 def load_config(path: str | Path | None) -> EstimatorConfig:

@@ -167,7 +167,7 @@ def run(
         raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
     from astrosins import baselines
 
-    cfg = baselines.MekfConfig.from_toml(config.mekf)
+    cfg = _mekf_with_sensor_heads(baselines.MekfConfig.from_toml(config.mekf), config)
     if method == "mekf-gated" and cfg.max_update_rate_deg_s is None:
         from dataclasses import replace
 
@@ -176,3 +176,18 @@ def run(
         cfg = replace(cfg, max_update_rate_deg_s=sins.SinsConfig.from_toml(config.sins).rate_threshold_deg_s)
     run_fn = baselines.run_smoother if method == "smoother" else baselines.run_mekf
     return run_fn(gyro, star, cfg, noise=config.noise, calibration=calibration)
+
+
+def _mekf_with_sensor_heads(cfg: Any, config: EstimatorConfig) -> Any:
+    """The per-head noise and the rate gain of ``[sensors]`` (learned by ``astrosins characterize``)
+    for the MEKF, unless its own ``[mekf]`` table sets them."""
+    from dataclasses import replace
+
+    from astrosins.baselines import HeadNoise
+
+    n = config.noise
+    if n.star_heads and "heads" not in config.mekf:
+        cfg = replace(cfg, heads={i: HeadNoise(q, s) for i, q, s in n.star_heads})
+    if n.star_rate_noise_gain_per_deg_s > 0 and "star_rate_noise_gain_per_deg_s" not in config.mekf:
+        cfg = replace(cfg, star_rate_noise_gain_per_deg_s=n.star_rate_noise_gain_per_deg_s)
+    return cfg

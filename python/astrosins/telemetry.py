@@ -125,11 +125,16 @@ class SensorNoise:
 
     ``arw_rad_rt_s``: gyro angle random walk [rad/√s] (per-increment σ = ARW·√Tq);
     ``rrw_rad_s_rt_s``: gyro rate random walk [rad/s/√s] (bias drift);
-    ``star_noise_rad``: AS noise, 1σ per axis [rad] (combined quaternion)."""
+    ``star_noise_rad``: AS noise, 1σ per axis [rad] (combined quaternion);
+    ``star_heads``: per-head noise ``(head index, q_bh, 1σ about the head axes ["])`` for the MEKF
+    (``[mekf.heads.N]`` layout, z = boresight); ``star_rate_noise_gain_per_deg_s``: k of
+    σ(ω) = σ(1 + k|ω|[°/s]) (0 = off)."""
 
     arw_rad_rt_s: float
     rrw_rad_s_rt_s: float
     star_noise_rad: float
+    star_heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()
+    star_rate_noise_gain_per_deg_s: float = 0.0
 
     @staticmethod
     def paper_default() -> SensorNoise:

@@ -8,6 +8,7 @@ mod arrays;
 mod baselines;
 mod calib;
 mod math;
+mod noise;
 mod retime;
 mod sim;
 mod sins;
@@ -23,5 +24,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     baselines::register(m)?;
     calib::register(m)?;
     retime::register(m)?;
+    noise::register(m)?;
     Ok(())
 }
