@@ -154,3 +154,37 @@ def retime_star(
     misalignment_rad: Sequence[float],
     bias_rad_s: Sequence[float],
 ) -> NDArray[np.float64]: ...
+
+# --- noise (Allan deviation, star-tracker noise)
+def allan_variance(
+    dtheta: NDArray[np.float64],
+    tau0_s: float,
+    factors: Sequence[int],
+    *,
+    motion_half: int | None = None,
+    clip_sigma: float | None = None,
+) -> dict[str, Any]: ...
+def allan_basis(tau0_s: float, factors: Sequence[int], *, motion_half: int | None = None) -> NDArray[np.float64]: ...
+def allan_edf(n_phase: int, m: int, alpha: int) -> float: ...
+def deviation_interval(dev: float, edf: float, ci: float) -> tuple[float, float]: ...
+def chi2_quantile(p: float, k: float) -> float: ...
+def allan_fit(
+    avar: NDArray[np.float64],
+    basis: NDArray[np.float64],
+    n_phase: int,
+    factors: Sequence[int],
+    use_term: Sequence[bool],
+    edf_scale: float = 1.0,
+) -> dict[str, Any]: ...
+def star_noise(
+    t_gyro: NDArray[np.float64],
+    dtheta: NDArray[np.float64],
+    t_star: NDArray[np.float64],
+    q_star: NDArray[np.float64],
+    *,
+    scale_error: float,
+    misalignment_rad: Sequence[float],
+    arw2_rad2_s: float,
+    arw2_var: float,
+    quant2_rad2: float,
+) -> dict[str, Any]: ...

@@ -207,8 +207,7 @@ def characterize_gyro(gyro: GyroData, *, static: bool = False) -> GyroCharacteri
     per_axis = [_native.allan_variance(d[:, i], tq, factors, motion_half=half, clip_sigma=clip) for i in range(3)]
     curves = [_curve(AXES[i], tq, per_axis[i], basis, n_an + 1, use, 1.0) for i in range(3)]
     combined = _curve("mean", tq, _mean_of_axes(per_axis), basis, n_an + 1, use, 3.0)
-    if not static:
-        combined = _with_batch_sigma(combined, d, tq, factors, basis, use)
+    combined = _with_batch_sigma(combined, d, tq, factors, basis, use, half, clip)
     dur = float(gyro.t[-1] - gyro.t[0] + tq)
     return GyroCharacterization(tq, dur, not static, (curves[0], curves[1], curves[2]), combined)
 
@@ -221,25 +220,36 @@ def _mean_of_axes(per_axis: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray
 
 
 def _with_batch_sigma(
-    curve: AllanCurve, d: F64, tq: float, factors: list[int], basis: F64, use: list[bool]
+    curve: AllanCurve,
+    d: F64,
+    tq: float,
+    factors: list[int],
+    basis: F64,
+    use: list[bool],
+    half: int | None,
+    clip: float | None,
 ) -> AllanCurve:
     """The combined fit with its standard errors from :data:`BATCHES` batch means (the spread of the
-    fit over contiguous pieces of the record, / √B); unchanged when the pieces are too short."""
+    fit over contiguous pieces of the record, / √B); unchanged when the pieces are too short. A
+    piece resolves fewer long cluster times than the whole record, so for B and K the batch error is
+    conservative."""
     pieces = np.array_split(d, BATCHES)
-    if min(len(p) for p in pieces) < 8 * MOTION_HALF:
+    n_min = min(len(p) for p in pieces)
+    fac = [m for m in factors if n_min + 1 >= 2 * m + MIN_TERMS]
+    if n_min < 8 * MOTION_HALF or len(fac) < 2:
         return curve
     vals = []
     for p in pieces:
-        pa = [
-            _native.allan_variance(p[:, i], tq, factors, motion_half=MOTION_HALF, clip_sigma=CLIP_SIGMA)
-            for i in range(3)
-        ]
+        pa = [_native.allan_variance(p[:, i], tq, fac, motion_half=half, clip_sigma=clip) for i in range(3)]
         m = _mean_of_axes(pa)
-        fit = _native.allan_fit(m["avar"], basis, len(p) - 2 * MOTION_HALF + 1, factors, use, 3.0)
+        n_an = len(p) - (2 * half if half else 0)
+        fit = _native.allan_fit(m["avar"], basis[: len(fac)], n_an + 1, fac, use, 3.0)
         vals.append(np.sqrt(np.maximum(np.asarray(fit["coef"]), 0.0)))
     se = np.std(np.asarray(vals), axis=0, ddof=1) / math.sqrt(BATCHES)
     f = curve.fit
-    sigma = tuple(float(se[i]) if use[i] else f.sigma[i] for i in range(4))
+    # Never below the least-squares error (a lower bound; batches that all hold a term at 0 agree
+    # on nothing the whole record cannot resolve either).
+    sigma = tuple(max(float(se[i]), f.sigma[i]) if use[i] else f.sigma[i] for i in range(4))
     return replace(curve, fit=replace(f, sigma=sigma))  # type: ignore[arg-type]
 
 

@@ -18,7 +18,8 @@ Layout (every table optional)::
                                     #  their intervals): information, accepted and not used
 
 ``[mekf] heads`` and ``[mekf] star_rate_noise_gain_per_deg_s``, when given, take precedence over
-the ``[sensors]`` ones. Defaults are those of the paper's scenario (:meth:`SensorNoise.paper_default`). An unknown table or
+the ``[sensors]`` ones. Defaults are those of the paper's scenario
+(:meth:`SensorNoise.paper_default`). An unknown table or
 key is an error that names it.
 """
 

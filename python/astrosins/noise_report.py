@@ -162,7 +162,8 @@ def summary_rows(ch: Characterization) -> list[tuple[str, str, str]]:
             (
                 f"star {name}: σ about principal axes",
                 f"{sig} ″",
-                f"noisiest axis ({ax[0]:+.3f}, {ax[1]:+.3f}, {ax[2]:+.3f}); {h.n_triples} triples, {h.n_clipped} clipped",
+                f"noisiest axis ({ax[0]:+.3f}, {ax[1]:+.3f}, {ax[2]:+.3f}); "
+                f"{h.n_triples} triples, {h.n_clipped} clipped",
             )
         )
         k = "not supported by the data"
