@@ -66,7 +66,7 @@ def _power_law_gyro(seed: int, n: int) -> tuple[GyroData, list[float]]:
     for axis in range(3):
         x = np.zeros(n + 1)
         for i, (b, qd) in enumerate(comps):
-            np.random.seed(1000 * seed + 10 * axis + i)  # allantools draws from numpy's global state
+            np.random.seed(1000 * seed + 10 * axis + i)  # noqa: NPY002 (allantools draws from the global state)
             g = noise_kasdin.Noise(n + 1, qd, b)
             g.generateNoise()
             x += np.asarray(g.time_series[: n + 1])

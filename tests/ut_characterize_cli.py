@@ -5,10 +5,10 @@ rate gain are validated with named errors; ``estimate`` says where its noise cam
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 from typer.testing import CliRunner
 
 from astrosins import config as cfg
