@@ -81,8 +81,8 @@ fn fit_recovers_an_exact_model() {
     let basis: Vec<[f64; TERMS]> = factors.iter().map(|m| ieee952_basis(*m as f64 * tau0)).collect();
     let avar: Vec<f64> = basis.iter().map(|b| (0..TERMS).map(|j| b[j] * truth[j]).sum()).collect();
     let fit = fit_noise_terms(&avar, &basis, 1 << 18, &factors, [true; TERMS], 1.0);
-    for j in 0..TERMS {
-        assert!((fit.coef[j] / truth[j] - 1.0).abs() < 1e-9, "term {j}: {:e} vs {:e}", fit.coef[j], truth[j]);
+    for (j, t) in truth.iter().enumerate() {
+        assert!((fit.coef[j] / t - 1.0).abs() < 1e-9, "term {j}: {:e} vs {t:e}", fit.coef[j]);
     }
     // A term absent from the data is held at zero, never negative.
     let mut t2 = truth;
@@ -138,7 +138,7 @@ fn star_noise_of_an_anisotropic_head_with_bias_and_outliers() {
             truth(tk).mul(&rotvec_to_quat(nb))
         })
         .collect();
-    let track = GyroTrack::new(&t, &d, &GyroCalibration::default()).unwrap();
+    let track = GyroTrack::new(&t, &d, &GyroCalibration::default()).expect("increasing gyro times");
     let tr = second_differences(&track, &ts, &qs);
     assert!(tr.len() > 2000);
     let est = estimate_star_noise(&tr, arw * arw, 0.0, 0.0);

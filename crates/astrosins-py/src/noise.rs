@@ -173,7 +173,10 @@ fn star_noise<'py>(
     out.set_item("principal_axes", from_rows(&est.principal_axes).into_pyarray(py))?;
     out.set_item("principal_edf", Array1::from(est.principal_edf.to_vec()).into_pyarray(py))?;
     let bins: Vec<[f64; 4]> = est.rate_bins.iter().map(|b| [b.0, b.1, b.2, b.3 as f64]).collect();
-    out.set_item("rate_bins", numpy::ndarray::Array2::from_shape_fn((bins.len(), 4), |(i, j)| bins[i][j]).into_pyarray(py))?;
+    out.set_item(
+        "rate_bins",
+        numpy::ndarray::Array2::from_shape_fn((bins.len(), 4), |(i, j)| bins[i][j]).into_pyarray(py),
+    )?;
     out.set_item("rate_gain_per_deg_s", est.rate_gain_per_deg_s)?;
     out.set_item("rate_gain_sigma_per_deg_s", est.rate_gain_sigma_per_deg_s)?;
     out.set_item("rate_gain_significant", est.rate_gain_significant)?;
