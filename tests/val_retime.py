@@ -134,6 +134,11 @@ def test_cli_estimate_with_shifted_star_file(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "retimed" in result.output
     rms = metrics.summary(io.read_estimate(out), tel)["att_rms_route_arcsec"]
-    # The CLI runs with the default noise and no calibration: compare with the same run on clock.
-    on_clock = metrics.summary(estimate.run("mekf", tel.gyro, tel.star), tel)["att_rms_route_arcsec"]
+    # The CLI runs with the noise it learns from these files and no calibration: compare with the
+    # same run on clock.
+    from astrosins.characterize import learned_noise
+    from astrosins.config import EstimatorConfig
+
+    conf = EstimatorConfig(noise=learned_noise(tel.gyro, shifted_star(seed, 0.010)))
+    on_clock = metrics.summary(estimate.run("mekf", tel.gyro, tel.star, config=conf), tel)["att_rms_route_arcsec"]
     assert abs(rms - on_clock) <= RMS_TOL_ARCSEC, f'{rms:.4f}" vs {on_clock:.4f}"'
