@@ -185,7 +185,7 @@ def test_help_shows_table_names_and_defaults() -> None:
 def test_top_level_api_is_lazy_and_complete() -> None:
     code = (
         "import sys, astrosins\n"
-        "heavy = [m for m in ('matplotlib', 'dask', 'pyarrow', 'distributed') if m in sys.modules]\n"
+        "heavy = [m for m in ('matplotlib', 'dask', 'pyarrow', 'distributed', 'astropy') if m in sys.modules]\n"
         "assert not heavy, heavy\n"
         "from astrosins import read_gyro, run_sins, run_mekf, run_smoother, GyroData, load_config\n"
         "import astrosins.io, astrosins.sins, astrosins.baselines\n"

@@ -29,13 +29,14 @@ _LAZY = {
     **dict.fromkeys(
         ("GyroData", "StarData", "TruthData", "EstimateData", "Telemetry", "Calibration", "SensorNoise"), "telemetry"
     ),
-    "write_aem": "aem",
+    **dict.fromkeys(("write_aem", "read_aem"), "aem"),
     "summary": "metrics",
 }
 # Submodules reachable as attributes (``astrosins.simulate.simulate()``) without an explicit import.
 # ``simulate``, ``calibrate`` and ``estimate`` are module names, so their functions are not re-exported.
 _SUBMODULES = (
-    "aem baselines calibrate config demo estimate io metrics montecarlo plots report simulate sins telemetry"
+    "aem aemread aemtime baselines calibrate config demo estimate io metrics montecarlo plots report simulate sins "
+    "telemetry"
 ).split()
 
 __all__ = ["__version__", "attitude", *_LAZY, *_SUBMODULES]

@@ -221,12 +221,23 @@ def estimate(
             result = est_mod.run(method, g, s, config=conf, calibration=cal, initial_quaternion=q0, info=info)
         except GyroGapError as exc:
             raise ValueError(f"{gyro}: {exc}") from None
+        epoch = _telemetry_epoch(gyro)
+        if epoch:  # absolute time of t = 0 (meta.json of astrosins simulate), carried into the file's header
+            from dataclasses import replace
+
+            result = replace(result, epoch=epoch)
         io.write_estimate(out, result)
     for line in noise_lines:
         typer.echo(line, err=True)
     if info.get("retimed"):
         console.print(f"{star}: {info['retimed']} star samples retimed onto the gyro clock")
     console.print(f"wrote {out}: {len(result)} estimates ({method})")
+
+
+def _telemetry_epoch(gyro: Path) -> str:
+    from astrosins.aem import directory_epoch
+
+    return directory_epoch(gyro)
 
 
 @app.command()
@@ -277,19 +288,33 @@ def characterize(
 def compare(
     gyro: Annotated[Path, typer.Option(help="Gyro telemetry.")],
     star: Annotated[Path, typer.Option(help="Star-tracker telemetry.")],
-    truth: Annotated[Path | None, typer.Option(help="Truth file (for errors).")] = None,
+    truth: Annotated[Path | None, typer.Option(help="Truth file (for errors): CSV/Parquet, or a CCSDS AEM.")] = None,
     config: Annotated[
         Path | None, typer.Option(help="Estimator configuration TOML (\\[sensors], \\[sins], \\[mekf] tables).")
     ] = None,
     calibration: Annotated[Path | None, typer.Option(help="Calibration JSON applied to every estimator.")] = None,
+    reference: Annotated[
+        Path | None,
+        typer.Option(help="CCSDS AEM of another tool: a second table of each estimator's difference from it."),
+    ] = None,
+    epoch: Annotated[
+        str | None,
+        typer.Option(
+            help="Time of the telemetry's t = 0, to place an AEM on its clock (default: meta.json's epoch; "
+            "no Z/UTC/TAI/GPS/TT suffix: in the AEM's time system)."
+        ),
+    ] = None,
 ) -> None:
     """Run every estimator on the same telemetry and print them side by side."""
-    from astrosins import baselines, io
+    from astrosins import aemread, baselines, io
     from astrosins import config as cfg
 
     with _user_errors("compare"):
-        tel = baselines.load_for_compare(gyro, star, truth)
+        truth_aem = truth if truth is not None and aemread.is_aem_file(truth) else None
+        tel = baselines.load_for_compare(gyro, star, None if truth_aem else truth)
         io.check_same_clock(tel.gyro, tel.star, gyro, star)
+        if truth_aem is not None:
+            tel = aemread.with_aem_truth(tel, truth_aem, epoch or _telemetry_epoch(gyro))
         conf = cfg.load_config(config) if config is not None else baselines.compare_config(tel)
         cal = None
         if calibration is not None:
@@ -297,12 +322,20 @@ def compare(
 
             cal = read_calibration_json(calibration)
         rows = baselines.compare(tel, config=conf, calibration=cal)
+        if reference is not None:
+            ref = aemread.with_aem_truth(tel, reference, epoch or _telemetry_epoch(gyro), known_bias=False)
+            ref_rows = baselines.compare(ref, config=conf, calibration=cal, bound=False)
     title = (
         "Estimators on the same telemetry, "
         + ("calibrated" if cal is not None else "uncalibrated")
         + ("" if truth is not None else " (no truth: errors not available)")
     )
     Console().print(baselines.compare_table(rows, title=title))
+    if reference is not None:
+        title = (
+            f"Difference from the reference attitude ephemeris {reference.name} (not truth; — where it has no rates)"
+        )
+        Console().print(baselines.compare_table(ref_rows, title=title))
 
 
 @app.command()
@@ -405,24 +438,60 @@ def montecarlo(
 
 @app.command("export-aem")
 def export_aem(
-    estimate_file: Annotated[Path, typer.Option("--estimate", help="Estimate file.")],
+    estimate_file: Annotated[Path, typer.Option("--estimate", help="Estimate file (t, q0..q3; wx..wz for rates).")],
     out: Annotated[Path, typer.Option(help="AEM file to write.")],
     epoch: Annotated[
         str | None,
         typer.Option(
-            help="UTC epoch of t = 0, ISO 8601 (2026-01-01T00:00:00, a trailing Z or an offset such as +02:00 "
-            "is accepted). [default: 2026-01-01T00:00:00]"
+            help="Time of t = 0: 2026-01-01T00:00:00 or day of year 2026-001T00:00:00, optional suffix Z, UTC, "
+            "TAI, GPS or TT (else in --time-system). Default: the epoch the estimate file carries."
         ),
     ] = None,
+    time_system: Annotated[str, typer.Option(help="TIME_SYSTEM of the records: UTC, TAI, GPS or TT.")] = "UTC",
+    aem_version: Annotated[int, typer.Option(help="CCSDS AEM version: 2 (504.0-B-2) or 1 (504.0-B-1).")] = 2,
+    attitude_type: Annotated[
+        str, typer.Option(help="QUATERNION, or QUATERNION/ANGVEL with the estimate's rates (deg/s, body axes).")
+    ] = "QUATERNION",
+    epoch_form: Annotated[str, typer.Option(help="Record epochs as calendar dates or doy (2026-001T…).")] = "calendar",
+    object_name: Annotated[str, typer.Option(help="OBJECT_NAME.")] = "ASTROSINS_SC",
+    object_id: Annotated[str, typer.Option(help="OBJECT_ID (international designator, e.g. 2026-001A).")] = "UNKNOWN",
+    center_name: Annotated[str, typer.Option(help="CENTER_NAME.")] = "EARTH",
+    ref_frame_a: Annotated[str, typer.Option(help="REF_FRAME_A: the inertial frame of the estimate.")] = "EME2000",
+    ref_frame_b: Annotated[str, typer.Option(help="REF_FRAME_B: the body frame.")] = "SC_BODY_1",
+    interpolation_method: Annotated[str, typer.Option(help="LINEAR, LAGRANGE or HERMITE.")] = "LINEAR",
+    interpolation_degree: Annotated[int, typer.Option(help="INTERPOLATION_DEGREE (1 for LINEAR).")] = 1,
 ) -> None:
-    """Export an estimate as a CCSDS Attitude Ephemeris Message (AEM, KVN)."""
-    from astrosins import aem, io
+    """Export an estimate as a CCSDS Attitude Ephemeris Message (AEM 2.0 KVN by default)."""
+    from astrosins import aem, aemtime, io
 
     with _user_errors("export-aem"):
         io.check_output_file(out, inputs=(estimate_file,))
-        est = io.read_estimate(estimate_file)
-        aem.write_aem(out, est, epoch=aem.DEFAULT_EPOCH if epoch is None else epoch)
-    console.print(f"wrote {out} ({len(est)} quaternions)")
+        options = aem.AemOptions(
+            aem_version,
+            attitude_type,
+            time_system,
+            epoch_form,
+            object_name,
+            object_id,
+            center_name,
+            ref_frame_a,
+            ref_frame_b,
+            interpolation_method,
+            interpolation_degree,
+        ).checked()
+        if epoch is not None:
+            aemtime.parse_epoch(epoch, options.time_system)  # a bad --epoch is named as such, before any work
+        est = aem.load_estimate(estimate_file)
+        try:
+            aem.write_aem(out, est, epoch=epoch, source=estimate_file.name, options=options)
+        except ValueError as exc:  # what the estimate lacks (an epoch, rows, rates): named by its file
+            raise ValueError(f"{estimate_file}: {exc}") from None
+    if epoch is not None and est.epoch:
+        typer.echo(
+            f"note: --epoch {epoch} used in place of the epoch {est.epoch} that {estimate_file.name} carries", err=True
+        )
+    where = f"epoch from {estimate_file.name}" if epoch is None else "epoch from --epoch"
+    console.print(f"wrote {out}: AEM {aem_version}.0, {len(est)} records, {options.time_system} ({where})")
 
 
 def main() -> None:

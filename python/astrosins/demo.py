@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -110,11 +110,14 @@ def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResu
 
     say("figures, report, AEM and estimate files")
     files: dict[str, Path] = {}
+    epoch = str(tel.meta["epoch"])  # the scenario's: estimate files and the AEM carry absolute time
     for k in ("sins", "mekf", "smoother"):
         files[f"estimate_{k}"] = out / f"estimate_{k}.csv"
-        io.write_estimate(files[f"estimate_{k}"], ests[k])
+        io.write_estimate(files[f"estimate_{k}"], replace(ests[k], epoch=epoch))
     files["aem"] = out / "sins.aem"
-    aem.write_aem(files["aem"], ests["sins"], epoch=str(tel.meta.get("epoch", aem.DEFAULT_EPOCH)))
+    aem.write_aem(
+        files["aem"], ests["sins"], epoch=epoch, source="estimate_sins.csv", attitude_type="QUATERNION/ANGVEL"
+    )
     figs = plots.write_review_figures([ests["mekf"], ests["sins"]], tel, out / "figures")
     files.update({f"fig_{k}": v for k, v in figs.items()})
     result = DemoResult(tel, cal, ests, summaries, costs, calib_errors, bound, route_bound, files)

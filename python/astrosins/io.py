@@ -5,12 +5,17 @@ column (missing column, unparsable value, NaN, time not increasing, non-unit qua
 :data:`QUAT_NORM_TOL`). Rows are numbered from 1 for the first data row (its line is row + 1 in a
 CSV file, after the header). Writers are atomic: a temporary file in the same directory is renamed
 over the target, so a reader never sees half a file and a failed write leaves nothing behind.
+
+A file may carry ``key = value`` metadata (an estimate's ``method`` and ``epoch``): in a CSV as
+``# key = value`` lines before the header row, in Parquet as schema metadata ``astrosins:key``
+(:func:`read_header`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import itertools
 import os
 import shutil
 import tempfile
@@ -130,10 +135,30 @@ def _check_header(path: Path, header: Sequence[str]) -> None:
         raise TelemetryError(f"{path}: header {header[0]!r} is one column; the file must be comma-separated")
 
 
+def _comment_lines(path: Path) -> list[str]:
+    """The ``#`` lines before the header row of a CSV file."""
+    with path.open(newline="", encoding="utf-8-sig") as fh:
+        return [line.rstrip("\r\n") for line in itertools.takewhile(lambda x: x.startswith("#"), fh)]
+
+
+def read_header(path: str | os.PathLike[str]) -> dict[str, str]:
+    """The ``key = value`` metadata of a CSV (``# key = value`` lines before the header row) or
+    Parquet file (schema metadata ``astrosins:key``); other comment lines are ignored."""
+    path = check_input_file(path)
+    if _is_parquet(path):
+        import pyarrow.parquet as pq
+
+        raw = pq.read_schema(path).metadata or {}
+        return {k.decode()[len("astrosins:") :]: v.decode() for k, v in raw.items() if k.startswith(b"astrosins:")}
+    pairs = (line.lstrip("#").split("=", 1) for line in _comment_lines(path))
+    return {p[0].strip(): p[1].strip() for p in pairs if len(p) == 2 and p[0].strip()}
+
+
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
+    skipped = len(_comment_lines(path))
     # utf-8-sig: a byte-order mark (spreadsheet exports) must not become part of the first column name.
     with path.open(newline="", encoding="utf-8-sig") as fh:
-        reader = csv.reader(fh)
+        reader = csv.reader(itertools.islice(fh, skipped, None))
         try:
             header = [h.strip() for h in next(reader)]
         except StopIteration:
@@ -143,7 +168,8 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     width = len(header)
     for i, r in enumerate(rows, start=1):
         if len(r) != width and any(c.strip() for c in r):
-            raise TelemetryError(f"{path}: row {i} (line {i + 1}) has {len(r)} fields, the header has {width}")
+            line = i + 1 + skipped
+            raise TelemetryError(f"{path}: row {i} (line {line}) has {len(r)} fields, the header has {width}")
     rows = [r for r in rows if any(c.strip() for c in r)]
     data = np.array(rows, dtype=object).reshape(len(rows), width)
     out: dict[str, np.ndarray] = {}
@@ -274,7 +300,9 @@ def read_estimate(path: str | Path) -> EstimateData:
     _check_increasing(path, t)
     q = _check_quaternions(path, np.column_stack(rest[:4]))
     sigma = np.column_stack(_require(path, cols, SIGMA_COLUMNS)) if "sx" in cols else None
-    return EstimateData(t, q, np.column_stack(rest[4:7]), np.column_stack(rest[7:10]), sigma=sigma)
+    meta = read_header(path)
+    omega, bias = np.column_stack(rest[4:7]), np.column_stack(rest[7:10])
+    return EstimateData(t, q, omega, bias, meta.get("method", ""), sigma, meta.get("epoch", ""))
 
 
 # ----------------------------------------------------------------------------------------- writing
@@ -340,12 +368,23 @@ def default_mode(directory: bool = False) -> int:
     return (0o777 if directory else 0o666) & ~mask
 
 
-def write_table(path: str | Path, columns: Sequence[str], data: np.ndarray, int_columns: Sequence[str] = ()) -> None:
-    """Writes an (N, len(columns)) array as CSV (full float precision) or Parquet, atomically."""
+def write_table(
+    path: str | Path,
+    columns: Sequence[str],
+    data: np.ndarray,
+    int_columns: Sequence[str] = (),
+    header: dict[str, str] | None = None,
+) -> None:
+    """Writes an (N, len(columns)) array as CSV (full float precision) or Parquet, atomically, with
+    the ``header`` metadata that :func:`read_header` returns."""
     path = Path(path)
     data = np.asarray(data, dtype=np.float64)
     if data.ndim != 2 or data.shape[1] != len(columns):
         raise ValueError(f"{path}: data of shape {data.shape} for {len(columns)} columns")
+    header = {k: v for k, v in (header or {}).items() if v}
+    for k, v in header.items():
+        if "\n" in k + v or "=" in k or not k.strip():
+            raise ValueError(f"{path}: header entry {k!r} = {v!r} cannot be written on one line")
     with atomic_path(path) as tmp:
         if _is_parquet(path):
             import pyarrow as pa
@@ -354,10 +393,12 @@ def write_table(path: str | Path, columns: Sequence[str], data: np.ndarray, int_
             arrays = [
                 pa.array(data[:, j].astype(np.int64) if c in int_columns else data[:, j]) for j, c in enumerate(columns)
             ]
-            pq.write_table(pa.table(arrays, names=list(columns)), tmp)
+            meta = {f"astrosins:{k}": v for k, v in header.items()} or None
+            pq.write_table(pa.table(arrays, names=list(columns), metadata=meta), tmp)
         else:
             fmt = ["%d" if c in int_columns else "%.17g" for c in columns]
-            np.savetxt(tmp, data, delimiter=",", header=",".join(columns), comments="", fmt=fmt)
+            top = "".join(f"# {k} = {v}\n" for k, v in header.items())
+            np.savetxt(tmp, data, delimiter=",", header=top + ",".join(columns), comments="", fmt=fmt)
 
 
 def write_gyro(path: str | Path, gyro: GyroData) -> None:
@@ -379,4 +420,4 @@ def write_estimate(path: str | Path, est: EstimateData) -> None:
     if est.sigma is not None:
         cols = (*cols, *SIGMA_COLUMNS)
         parts.append(est.sigma)
-    write_table(path, cols, np.column_stack(parts))
+    write_table(path, cols, np.column_stack(parts), header={"method": est.method, "epoch": est.epoch})

@@ -69,7 +69,10 @@ class TruthData:
 class EstimateData:
     """Coordinated estimates at multiples of Tp: Λ̂ ``q``, ω̂ ``omega`` [rad/s] and b̂ ``bias`` [rad/s]
     (the estimate of b^g of eq. (1), same sign and axes: ω ≈ S^Δᵀ ω^g_m /(1 − m) + b̂).
-    ``sigma`` optionally holds per-axis 1σ attitude uncertainty [rad] when the method provides one."""
+    ``sigma`` optionally holds per-axis 1σ attitude uncertainty [rad] when the method provides one.
+    ``epoch`` is the absolute time of t = 0 when known (ISO 8601 / CCSDS label; a trailing ``Z`` or
+    `` UTC``, `` TAI``, `` GPS``, `` TT`` names its time system, UTC without one); t counts elapsed
+    SI seconds from it. Quaternions may change sign from row to row (q and −q are one attitude)."""
 
     t: F64
     q: F64
@@ -77,6 +80,7 @@ class EstimateData:
     bias: F64
     method: str = ""
     sigma: F64 | None = None
+    epoch: str = ""
 
     def __len__(self) -> int:
         return len(self.t)
