@@ -67,6 +67,10 @@ def sins_run(
     covariance: str = "per_axis",
     gap_update_chi2: float = ...,
     integration: str = "strapdown",
+    max_angular_accel_rad_s2: float | None = None,
+    gyro_rate_limit_rad_s: float | None = None,
+    star_rate_noise_gain_per_deg_s: float = 0.0,
+    star_time_sigma_s: float = 0.0,
 ) -> tuple[
     NDArray[np.float64],
     NDArray[np.float64],
@@ -74,6 +78,7 @@ def sins_run(
     NDArray[np.float64],
     NDArray[np.bool_],
     NDArray[np.float64],
+    NDArray[np.bool_],
     dict[str, int],
 ]: ...
 

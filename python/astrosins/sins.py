@@ -72,6 +72,9 @@ class SinsConfig:
     covariance: str = "coupled"
     gap_update_chi2: float = 16.27
     integration: str = "strapdown"
+    max_angular_accel_deg_s2: float = 100.0
+    gyro_rate_limit_deg_s: float | None = None
+    star_time_sigma_s: float = 0.0
 
     @staticmethod
     def from_toml(source: str | Path | Mapping[str, Any]) -> SinsConfig:
@@ -178,6 +181,10 @@ def _native_kwargs(
         "covariance": cfg.covariance,
         "gap_update_chi2": cfg.gap_update_chi2,
         "integration": cfg.integration,
+        "max_angular_accel_rad_s2": math.radians(cfg.max_angular_accel_deg_s2),
+        "gyro_rate_limit_rad_s": math.inf if cfg.gyro_rate_limit_deg_s is None else math.radians(cfg.gyro_rate_limit_deg_s),
+        "star_rate_noise_gain_per_deg_s": float(getattr(noise, "star_rate_noise_gain_per_deg_s", 0.0) or 0.0),
+        "star_time_sigma_s": cfg.star_time_sigma_s,
     }
 
 
@@ -215,16 +222,18 @@ def run_sins_with_counters(
         sv = np.ascontiguousarray(star.valid, dtype=np.float64)
         order = np.argsort(st, kind="stable")
         st, sq, sv = st[order], sq[order], sv[order]
-    te, qe, we, be, _corrected, sig, counters = _native.sins_run(
+    te, qe, we, be, _corrected, sig, quality, counters = _native.sins_run(
         t, d, st, sq, sv, **_native_kwargs(cfg, tq, to, noise, cal, q0)
     )
     if len(te) == 0:
         n_valid = int(np.count_nonzero(sv))
         raise ValueError(
-            f"SINS produced no estimate: no valid AS sample ({n_valid} valid of {len(st)}) fell on the To grid "
-            f"t = t_gyro[0] − Tq + k·{to} s (within Tq/4), and no initial_quaternion was given"
+            f"SINS produced no estimate: no valid AS sample ({n_valid} valid of {len(st)}) within the gyro "
+            f"data (t = {t[0] - tq:.6g} … {t[-1]:.6g} s), and no initial_quaternion was given"
         )
-    est = EstimateData(t=te, q=qe, omega=we, bias=be, method="sins", sigma=np.repeat(sig[:, :1], 3, axis=1))
+    est = EstimateData(
+        t=te, q=qe, omega=we, bias=be, method="sins", sigma=np.repeat(sig[:, :1], 3, axis=1), quality=quality
+    )
     return est, counters
 
 

@@ -81,6 +81,9 @@ class EstimateData:
     method: str = ""
     sigma: F64 | None = None
     epoch: str = ""
+    #: Per row: False where the estimator cannot vouch for the estimate (DESIGN.md §3 ``quality``:
+    #: a gyro saturation not yet followed by a re-acquisition); None when the method has no flag.
+    quality: NDArray[np.bool_] | None = None
 
     def __len__(self) -> int:
         return len(self.t)

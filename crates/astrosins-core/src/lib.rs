@@ -18,4 +18,5 @@ pub mod quest;
 pub mod rate;
 pub mod retime;
 pub mod ring;
+pub mod screen;
 pub mod sins;

@@ -251,7 +251,7 @@ fn forecast_recovers_a_ramp_and_holds_a_noisy_constant() {
     };
     for k in 0..200 {
         let t = k as f64 * 0.25;
-        f.record(t, [0.1 + slope[0] * t + noise(), 0.2 + slope[1] * t + noise(), 0.3 + noise()]);
+        f.record(t, [0.1 + slope[0] * t + noise(), 0.2 + slope[1] * t + noise(), 0.3 + noise()], 1e-4);
     }
     f.begin(1e-4);
     let s = f.slope();
@@ -265,13 +265,36 @@ fn forecast_recovers_a_ramp_and_holds_a_noisy_constant() {
     let mut g = Forecast::new(20.0, 3.0);
     for k in 0..200 {
         let t = k as f64 * 0.25;
-        g.record(t, [0.1 + slope[0] * t, 0.0, 0.0]);
+        g.record(t, [0.1 + slope[0] * t, 0.0, 0.0], 1.0);
     }
     g.begin(1.0);
     assert_eq!(g.slope(), [0.0; 3]);
     // Recording ends the forecast.
-    g.record(60.0, [0.0; 3]);
+    g.record(60.0, [0.0; 3], 1.0);
     assert!(!g.is_active() && g.predict(61.0).is_none());
+}
+
+#[test]
+fn forecast_ignores_the_start_up_transient() {
+    // A converging estimate: b̂ = b(1 − e^{−t/5}) with its 1σ falling as 1/√t, recorded for 8 s, then
+    // the AS stops. The trend of the transient must not be extrapolated (the bias is held).
+    let b = 1e-5;
+    let mut f = Forecast::new(20.0, 3.0);
+    for k in 1..=32 {
+        let t = k as f64 * 0.25;
+        f.record(t, [b * (1.0 - (-t / 5.0).exp()), 0.0, 0.0], 5e-5 / t.sqrt());
+    }
+    let sigma_now = 5e-5 / 8f64.sqrt();
+    f.begin(sigma_now);
+    assert_eq!(f.slope(), [0.0; 3], "only records with σ ≤ 2σ_now count, and they span < half the window");
+    // The same estimate after a long converged stretch: a real ramp is followed.
+    let mut g = Forecast::new(20.0, 3.0);
+    for k in 1..=200 {
+        let t = k as f64 * 0.25;
+        g.record(t, [1e-6 * t, 0.0, 0.0], 1e-8);
+    }
+    g.begin(1e-8);
+    assert!((g.slope()[0] - 1e-6).abs() < 1e-9);
 }
 
 mod fuzz {

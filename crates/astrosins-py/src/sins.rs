@@ -40,6 +40,7 @@ type RunOut<'py> = (
     Bound<'py, numpy::PyArray2<f64>>,
     Bound<'py, PyArray1<bool>>,
     Bound<'py, numpy::PyArray2<f64>>,
+    Bound<'py, PyArray1<bool>>,
     Bound<'py, PyDict>,
 );
 
@@ -56,6 +57,8 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     d.set_item("resets", c.resets)?;
     d.set_item("outliers", c.outliers)?;
     d.set_item("stars_dropped", c.stars_dropped)?;
+    d.set_item("gyro_spikes", c.gyro_spikes)?;
+    d.set_item("gyro_saturated", c.gyro_saturated)?;
     d.set_item("stars_off_grid", c.stars_off_grid)?;
     d.set_item("output_overflows", c.output_overflows)?;
     Ok(d)
@@ -63,7 +66,7 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
 
 /// Runs the streaming SINS over whole arrays: gyro `t` (N,), `dtheta` (N, 3) [rad, gyro axes];
 /// AS `t` (M,), `q` (M, 4), `valid` (M,) (non-zero = valid). Returns
-/// (t, q, omega, bias, corrected, sigma[att rad, bias rad/s], counters).
+/// (t, q, omega, bias, corrected, sigma[att rad, bias rad/s], quality, counters).
 #[pyfunction]
 #[pyo3(signature = (
     gyro_t, gyro_dtheta, star_t, star_q, star_valid, *,
@@ -72,7 +75,8 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     rate_threshold_rad_s, gap_reset_s, forecast_window_s, forecast_z, gate_sigma,
     initial_bias_rad_s, initial_bias_sigma_rad_s, initial_attitude_sigma_rad, initial_quaternion,
     scale_error, misalignment_rad, mode, quat_norm_tol, covariance = "per_axis", gap_update_chi2 = 16.27,
-    integration = "strapdown"
+    integration = "strapdown", max_angular_accel_rad_s2 = None, gyro_rate_limit_rad_s = None,
+    star_rate_noise_gain_per_deg_s = 0.0, star_time_sigma_s = 0.0
 ))]
 #[allow(clippy::too_many_arguments)]
 fn sins_run<'py>(
@@ -111,7 +115,12 @@ fn sins_run<'py>(
     covariance: &str,
     gap_update_chi2: f64,
     integration: &str,
+    max_angular_accel_rad_s2: Option<f64>,
+    gyro_rate_limit_rad_s: Option<f64>,
+    star_rate_noise_gain_per_deg_s: f64,
+    star_time_sigma_s: f64,
 ) -> PyResult<RunOut<'py>> {
+    let defaults = SinsConfig::default();
     let integration = match integration {
         "strapdown" => Integration::Strapdown,
         "pasted_cubic" => Integration::PastedCubic,
@@ -163,6 +172,10 @@ fn sins_run<'py>(
         calibration: GyroCalibration { scale_error, misalignment_rad },
         mode,
         quat_norm_tol,
+        max_angular_accel_rad_s2: max_angular_accel_rad_s2.unwrap_or(defaults.max_angular_accel_rad_s2),
+        gyro_rate_limit_rad_s: gyro_rate_limit_rad_s.unwrap_or(defaults.gyro_rate_limit_rad_s),
+        star_rate_noise_gain_per_deg_s,
+        star_time_sigma_s,
     };
     let mut sins = Sins::new(&cfg).map_err(|e| {
         PyValueError::new_err(format!("invalid SINS configuration: {}", describe_config_error(&e, &cfg)))
@@ -214,6 +227,7 @@ fn sins_run<'py>(
     let mut b = Array2::<f64>::zeros((n, 3));
     let mut c = Array1::<bool>::from_elem(n, false);
     let mut s = Array2::<f64>::zeros((n, 2));
+    let mut quality = Array1::<bool>::from_elem(n, true);
     for (i, e) in est.iter().enumerate() {
         t[i] = e.t_s;
         for j in 0..4 {
@@ -224,6 +238,7 @@ fn sins_run<'py>(
             b[[i, j]] = e.bias_rad_s[j];
         }
         c[i] = e.corrected;
+        quality[i] = e.quality;
         s[[i, 0]] = e.attitude_sigma_rad;
         s[[i, 1]] = e.bias_sigma_rad_s;
     }
@@ -234,6 +249,7 @@ fn sins_run<'py>(
         b.into_pyarray(py),
         c.into_pyarray(py),
         s.into_pyarray(py),
+        quality.into_pyarray(py),
         counters_dict(py, &counters)?,
     ))
 }

@@ -11,17 +11,28 @@
 //! * |slope| > z·σ_slope, σ_slope the regression's standard error from its residuals, and
 //! * |slope|·span > z·σ_b, the change over the window exceeds z times the observer's 1σ bias
 //!   uncertainty (the residual test alone is optimistic: successive b̂ are strongly correlated).
+//!
+//! **Only once the bias has converged.** The start-up transient of b̂ (and the one after every restart
+//! of the observer) is a strong trend of the *estimate*, not of the bias: extrapolated over a 60 s
+//! maneuver it costs thousands of arcseconds. So a fit uses only the trailing records whose own 1σ was
+//! within [`CONVERGED_SIGMA_RATIO`] of the current one, and only when those span at least half the
+//! window; otherwise the bias is held.
 
 use crate::math::Vec3;
+use core::cmp::Ordering;
 
 /// Capacity of the (t, b̂) history (samples; 512 at To = 0.25 s is 128 s).
 pub const FORECAST_CAPACITY: usize = 512;
+/// A record belongs to the converged stretch when its bias 1σ was at most this multiple of the
+/// current one (the Kalman σ falls as 1/√t during the transient: a factor 2 is 4× fewer samples).
+pub const CONVERGED_SIGMA_RATIO: f64 = 2.0;
 
 /// The trend forecaster.
 #[derive(Clone, Debug)]
 pub struct Forecast {
     t: [f64; FORECAST_CAPACITY],
     b: [Vec3; FORECAST_CAPACITY],
+    sigma: [f64; FORECAST_CAPACITY],
     head: usize,
     len: usize,
     window_s: f64,
@@ -40,6 +51,7 @@ impl Forecast {
         Self {
             t: [0.0; FORECAST_CAPACITY],
             b: [[0.0; 3]; FORECAST_CAPACITY],
+            sigma: [f64::INFINITY; FORECAST_CAPACITY],
             head: 0,
             len: 0,
             window_s,
@@ -51,11 +63,14 @@ impl Forecast {
         }
     }
 
-    /// Records the bias after a correction at `t_s`; ends any running forecast.
-    pub fn record(&mut self, t_s: f64, b_rad_s: Vec3) {
-        if let (Some(ts), Some(bs)) = (self.t.get_mut(self.head), self.b.get_mut(self.head)) {
+    /// Records the bias after a correction at `t_s` and its 1σ [rad/s]; ends any running forecast.
+    pub fn record(&mut self, t_s: f64, b_rad_s: Vec3, sigma_rad_s: f64) {
+        if let (Some(ts), Some(bs), Some(ss)) =
+            (self.t.get_mut(self.head), self.b.get_mut(self.head), self.sigma.get_mut(self.head))
+        {
             *ts = t_s;
             *bs = b_rad_s;
+            *ss = sigma_rad_s;
         }
         self.head = (self.head + 1) % FORECAST_CAPACITY;
         self.len = (self.len + 1).min(FORECAST_CAPACITY);
@@ -92,10 +107,15 @@ impl Forecast {
         // Means over the samples within the window.
         let (mut n, mut st, mut sb) = (0.0, 0.0, [0.0; 3]);
         let (mut t_first, mut count) = (t_last, 0usize);
+        let converged_below = CONVERGED_SIGMA_RATIO * bias_sigma_rad_s;
         for i in 0..self.len {
             let idx = (last + FORECAST_CAPACITY - i) % FORECAST_CAPACITY;
-            let (Some(&ti), Some(bi)) = (self.t.get(idx), self.b.get(idx)) else { break };
-            if t_last - ti > self.window_s {
+            let (Some(&ti), Some(bi), Some(&si)) = (self.t.get(idx), self.b.get(idx), self.sigma.get(idx)) else {
+                break;
+            };
+            // A NaN σ never counts as converged.
+            let converged = matches!(si.partial_cmp(&converged_below), Some(Ordering::Less | Ordering::Equal));
+            if t_last - ti > self.window_s || !converged {
                 break;
             }
             n += 1.0;
@@ -106,7 +126,7 @@ impl Forecast {
             t_first = ti;
             count += 1;
         }
-        if count < 3 {
+        if count < 3 || t_last - t_first < 0.5 * self.window_s {
             return self.slope;
         }
         let tm = st / n;

@@ -194,7 +194,19 @@ impl Luenberger {
     /// formed.
     #[must_use]
     pub fn nis(&self, z: Vec3) -> f64 {
-        self.p.nis(z, &self.r).unwrap_or(f64::INFINITY)
+        self.nis_with(z, &self.r)
+    }
+
+    /// As [`Luenberger::nis`] with the AS noise covariance `r` of this sample [rad², body axes].
+    #[must_use]
+    pub fn nis_with(&self, z: Vec3, r: &Mat3) -> f64 {
+        self.p.nis(z, r).unwrap_or(f64::INFINITY)
+    }
+
+    /// The AS noise covariance the observer is tuned with, σ_st² I [rad²].
+    #[must_use]
+    pub fn star_noise(&self) -> Mat3 {
+        self.r
     }
 
     /// The 3×3 blocks (P11 attitude, P12 attitude–bias, P22 bias) of the covariance.
@@ -243,8 +255,14 @@ impl Luenberger {
     /// The gain the next correction would use (None: the innovation covariance is singular).
     #[must_use]
     pub fn gain(&self) -> Option<Gain> {
+        self.gain_with(&self.r)
+    }
+
+    /// The gain for a sample with AS noise covariance `r`.
+    #[must_use]
+    pub fn gain_with(&self, r: &Mat3) -> Option<Gain> {
         match self.schedule {
-            GainSchedule::Kalman => self.p.kalman_gain(&self.r),
+            GainSchedule::Kalman => self.p.kalman_gain(r),
             GainSchedule::Constant { g1, g2_per_s } => Some(Gain::stationary(g1, g2_per_s)),
         }
     }
@@ -282,23 +300,41 @@ impl Luenberger {
 
     /// The attitude was reset to an AS sample: its error is now the AS noise, uncorrelated with the bias.
     pub fn reset_attitude(&mut self) {
-        self.p.reset_attitude(&self.r);
+        let r = self.r;
+        self.reset_attitude_with(&r);
+    }
+
+    /// As [`Luenberger::reset_attitude`] to a sample of noise covariance `r`.
+    pub fn reset_attitude_with(&mut self, r: &Mat3) {
+        self.p.reset_attitude(r);
     }
 
     /// True when every component of δ is within the gate (`gate_sigma`·√(P_θθ + σ_st²)).
     #[must_use]
     pub fn passes_gate(&self, delta_rad: Vec3) -> bool {
-        self.p.within_sigma(delta_rad, &self.r, self.gate_sigma)
+        self.passes_gate_with(delta_rad, &self.r)
+    }
+
+    /// As [`Luenberger::passes_gate`] for a sample of noise covariance `r`.
+    #[must_use]
+    pub fn passes_gate_with(&self, delta_rad: Vec3, r: &Mat3) -> bool {
+        self.p.within_sigma(delta_rad, r, self.gate_sigma)
     }
 
     /// The correction with error vector δ [rad] (paper §7: Λ̂ ← Λ̂ ∘ exp(K1δ), b̂ ← b̂ + K2δ), or a
     /// rejection by the outlier gate.
     pub fn correct(&mut self, delta_rad: Vec3) -> Correction {
-        if !self.passes_gate(delta_rad) {
+        let r = self.r;
+        self.correct_with(delta_rad, &r)
+    }
+
+    /// As [`Luenberger::correct`] for a sample of noise covariance `r` [rad², body axes].
+    pub fn correct_with(&mut self, delta_rad: Vec3, r: &Mat3) -> Correction {
+        if !self.passes_gate_with(delta_rad, r) {
             return Correction::Rejected;
         }
-        let Some(k) = self.gain() else { return Correction::Rejected };
-        self.p.update(&k, &self.r);
+        let Some(k) = self.gain_with(r) else { return Correction::Rejected };
+        self.p.update(&k, r);
         let (dphi_rad, db) = k.apply(delta_rad);
         self.bias_rad_s = vec3::add(self.bias_rad_s, db);
         Correction::Applied { dphi_rad, bias_rad_s: self.bias_rad_s }

@@ -106,6 +106,15 @@ pub struct SinsConfig {
     pub mode: Mode,
     /// AS quaternions whose norm differs from 1 by more than this are refused.
     pub quat_norm_tol: f64,
+    /// Largest angular acceleration of the body [rad/s²]: the spike screen's physical bound
+    /// ([`crate::screen`]; ≤ 0 disables the spike screen).
+    pub max_angular_accel_rad_s2: f64,
+    /// Gyro rate limit per axis [rad/s] (saturation; +∞: unknown, flat tops still detected).
+    pub gyro_rate_limit_rad_s: f64,
+    /// AS noise growth with the body rate: σ(ω) = σ·(1 + k·|ω̂|[°/s]), k per °/s (0: none).
+    pub star_rate_noise_gain_per_deg_s: f64,
+    /// 1σ error of the AS time tags [s]: adds (σ_t ω̂)(σ_t ω̂)ᵀ to the AS noise covariance (0: none).
+    pub star_time_sigma_s: f64,
 }
 
 impl Default for SinsConfig {
@@ -135,6 +144,10 @@ impl Default for SinsConfig {
             calibration: GyroCalibration::IDENTITY,
             mode: Mode::Smoothed,
             quat_norm_tol: 1e-3,
+            max_angular_accel_rad_s2: crate::screen::DEFAULT_MAX_ANGULAR_ACCEL_RAD_S2,
+            gyro_rate_limit_rad_s: f64::INFINITY,
+            star_rate_noise_gain_per_deg_s: 0.0,
+            star_time_sigma_s: 0.0,
         }
     }
 }
@@ -236,7 +249,15 @@ impl SinsConfig {
                 return Err(ConfigError::Gains);
             }
         }
-        let checks: [(&'static str, f64); 7] = [
+        if cfg.max_angular_accel_rad_s2.is_nan() {
+            return Err(ConfigError::Parameter("max_angular_accel_rad_s2"));
+        }
+        if cfg.gyro_rate_limit_rad_s.is_nan() || cfg.gyro_rate_limit_rad_s <= 0.0 {
+            return Err(ConfigError::Parameter("gyro_rate_limit_rad_s"));
+        }
+        let checks: [(&'static str, f64); 9] = [
+            ("star_rate_noise_gain_per_deg_s", cfg.star_rate_noise_gain_per_deg_s),
+            ("star_time_sigma_s", cfg.star_time_sigma_s),
             ("rate_threshold_rad_s", cfg.rate_threshold_rad_s),
             ("gap_reset_s", cfg.gap_reset_s),
             ("forecast_z", cfg.forecast_z),

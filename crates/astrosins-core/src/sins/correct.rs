@@ -17,10 +17,18 @@
 //!   reset — but not to an outlier: the sample must pass the σ gate of the grown covariance, or
 //!   agree with the previous post-gap sample (two AS errors and the gyro noise between them);
 //! - otherwise the observer's correction, or the sample is an outlier (σ gate).
+//!
+//! **Re-acquisition.** A rejected sample (outlier, or a post-gap sample that failed the gate) becomes
+//! the candidate; when the next rejected sample agrees with it, the attitude is re-taken from it (the
+//! bias is kept). Agreement is tested on the error in the **inertial** frame, ε = rotvec(Λ_m ∘ Λ̂~):
+//! a wrong attitude carried by correct increments is a constant inertial rotation (Λ̂ = P ∘ Λ), while
+//! its body-axes error vector turns with the body (23° of error turn by 180″ between two samples
+//! 0.25 s apart at 0.5 °/s, far beyond the agreement gate). An isolated outlier does not agree with
+//! its neighbour.
 
 use crate::correct::forecast::Forecast;
 use crate::correct::luenberger::{Correction, CovarianceModel, Luenberger, NoiseModel};
-use crate::math::{error_vector, vec3, Quat, Vec3};
+use crate::math::{error_vector, mat3, vec3, Mat3, Quat, Vec3, RAD_PER_DEG};
 use crate::ring::Ring;
 use crate::sins::config::SinsConfig;
 use crate::sins::output::Counters;
@@ -29,6 +37,14 @@ use crate::sins::output::Counters;
 pub const STAR_CAPACITY: usize = 32;
 /// AS samples usable at one gyro node (several heads at the same instant).
 pub const STARS_PER_NODE: usize = 8;
+/// On a route, two agreeing rejected samples re-acquire the attitude only when their error exceeds this
+/// multiple of the agreement gate (a gross error: 10 × 5σ·√2 ≈ 33″ at 0.46″), or after
+/// [`REACQUIRE_AFTER_REJECTIONS`] consecutive rejections: a stretch of degraded AS samples (one head
+/// tracking, 2–9″ about its boresight) must be rejected and coasted through, not re-acquired on.
+pub const REACQUIRE_GROSS_FACTOR: f64 = 10.0;
+/// Consecutive rejections (5 s at 4 Hz) after which agreeing samples re-acquire at any error size (the
+/// MEKF's restart rule).
+pub const REACQUIRE_AFTER_REJECTIONS: u32 = 20;
 
 /// A valid AS sample waiting for the integration: measured attitude at `t_s`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,11 +122,18 @@ pub struct CorrectionStage {
     gap_update_chi2: f64,
     gate_sigma: f64,
     quat_norm_tol: f64,
+    star_rate_gain_per_deg_s: f64,
+    star_time_sigma_s: f64,
     /// Time of the last node processed: samples at or before it are late.
     processed_t: f64,
     last_correction_t: f64,
     ever_corrected: bool,
+    /// Inertial-frame error of the last rejected sample (module docs, re-acquisition).
     reset_candidate: Option<Vec3>,
+    /// The attitude must be re-acquired (after a gyro saturation).
+    force_reacquire: bool,
+    /// Consecutive rejected samples.
+    rejections: u32,
     off_grid: u64,
     /// Rotation, time and nodes since the last time update of the covariance.
     acc_dq: Quat,
@@ -146,10 +169,14 @@ impl CorrectionStage {
             gap_update_chi2: cfg.gap_update_chi2,
             gate_sigma: cfg.gate_sigma,
             quat_norm_tol: cfg.quat_norm_tol,
+            star_rate_gain_per_deg_s: cfg.star_rate_noise_gain_per_deg_s,
+            star_time_sigma_s: cfg.star_time_sigma_s,
             processed_t: f64::NEG_INFINITY,
             last_correction_t: f64::NEG_INFINITY,
             ever_corrected: false,
             reset_candidate: None,
+            force_reacquire: false,
+            rejections: 0,
             off_grid: 0,
             acc_dq: Quat::IDENTITY,
             acc_dt_s: 0.0,
@@ -216,12 +243,25 @@ impl CorrectionStage {
         out
     }
 
+    /// The AS noise covariance of a sample taken at body rate `omega` [rad/s]: σ_st²(1 + k|ω|)² I
+    /// (rate-dependent noise, k per °/s) plus σ_t² ω ωᵀ (time-tag error σ_t: the attitude moves by
+    /// ω·δt while the tag is wrong by δt). Exactly the configured σ_st² I when both are zero.
+    fn star_noise_at(&self, omega: Vec3) -> Mat3 {
+        let base = self.observer.star_noise();
+        if self.star_rate_gain_per_deg_s == 0.0 && self.star_time_sigma_s == 0.0 {
+            return base;
+        }
+        let grow = 1.0 + self.star_rate_gain_per_deg_s * vec3::norm(omega) / RAD_PER_DEG;
+        let tag = vec3::scale(omega, self.star_time_sigma_s);
+        mat3::add(&mat3::scale(&base, grow * grow), &mat3::outer(tag, tag))
+    }
+
     /// Two AS samples agree when their error vectors differ by less than the gate on
-    /// √(2σ_st² + σ_v²To) (two AS errors plus the gyro noise between them).
-    fn reset_agreement_rad(&self) -> f64 {
+    /// √(2σ² + σ_v²To) (two AS errors of the mean variance σ² of `r`, plus the gyro noise between them).
+    fn reset_agreement_rad(&self, r: &Mat3) -> f64 {
         let nz = &self.noise;
-        let sd =
-            libm::sqrt(2.0 * nz.star_noise_rad * nz.star_noise_rad + nz.arw_rad_rt_s * nz.arw_rad_rt_s * self.to_s);
+        let s2 = mat3::trace(r) / 3.0;
+        let sd = libm::sqrt(2.0 * s2 + nz.arw_rad_rt_s * nz.arw_rad_rt_s * self.to_s);
         let k = if self.gate_sigma > 0.0 { self.gate_sigma } else { f64::INFINITY };
         k * sd
     }
@@ -255,16 +295,19 @@ impl CorrectionStage {
         }
         let mut corrected = false;
         if has_star {
-            let rate = vec3::norm(vec3::add(omega_raw(), self.observer.bias_rad_s()));
+            let omega = vec3::add(omega_raw(), self.observer.bias_rad_s());
+            let rate = vec3::norm(omega);
+            let r = self.star_noise_at(omega);
             for qm in measured.iter().flatten() {
                 let used = if !att.known {
                     att.q = *qm;
                     att.known = true;
-                    self.observer.reset_attitude();
+                    self.observer.reset_attitude_with(&r);
+                    self.force_reacquire = false;
                     counters.resets += 1;
                     true
                 } else if rate <= self.rate_threshold_rad_s {
-                    self.correct_with(t, *qm, att, counters)
+                    self.correct_with(t, *qm, &r, att, counters)
                 } else {
                     false
                 };
@@ -285,36 +328,74 @@ impl CorrectionStage {
     }
 
     /// The AS sample `qm` at `t` on a route, attitude known (module docs).
-    fn correct_with(&mut self, t: f64, qm: Quat, att: &mut Attitude, counters: &mut Counters) -> bool {
-        let gap = t - self.last_correction_t > self.gap_reset_s && self.ever_corrected;
+    fn correct_with(&mut self, t: f64, qm: Quat, r: &Mat3, att: &mut Attitude, counters: &mut Counters) -> bool {
+        let gap = self.force_reacquire || (t - self.last_correction_t > self.gap_reset_s && self.ever_corrected);
         let delta = error_vector(&att.q, &qm);
         // Coupled covariance: the first sample after a gap is a Kalman update of the propagated
         // covariance if it passes its gate (its P12 carries the drift's bias information).
         let kalman_after_gap = gap
+            && !self.force_reacquire
             && self.observer.model() == CovarianceModel::Coupled
             && self.gap_update_chi2 > 0.0
-            && self.observer.nis(delta) <= self.gap_update_chi2;
-        if kalman_after_gap && self.apply(t, delta, qm, att, counters) {
+            && self.observer.nis_with(delta, r) <= self.gap_update_chi2;
+        if kalman_after_gap && self.apply(t, delta, qm, r, att, counters) {
             self.reset_candidate = None;
             return true;
         }
         if gap {
-            return self.reset_after_gap(delta, qm, att, counters);
+            return self.reset_after_gap(delta, qm, r, att, counters);
         }
-        if self.apply(t, delta, qm, att, counters) {
+        if self.apply(t, delta, qm, r, att, counters) {
+            self.reset_candidate = None;
+            self.rejections = 0;
             return true;
         }
+        self.reacquire_or_reject(qm, r, att, counters, false)
+    }
+
+    /// The inertial-frame error of the estimate against a measurement (module docs).
+    fn inertial_error(att: &Attitude, qm: &Quat) -> Vec3 {
+        qm.mul(&att.q.conj()).canonical().to_rotvec()
+    }
+
+    /// A rejected sample: re-acquire when it agrees with the previous rejected one (after a gap or a
+    /// saturation; on a route only for a gross error or a long run of rejections), else it becomes
+    /// the candidate and counts as an outlier.
+    fn reacquire_or_reject(
+        &mut self,
+        qm: Quat,
+        r: &Mat3,
+        att: &mut Attitude,
+        counters: &mut Counters,
+        after_gap: bool,
+    ) -> bool {
+        let eps = Self::inertial_error(att, &qm);
+        let lim = self.reset_agreement_rad(r);
+        self.rejections = self.rejections.saturating_add(1);
+        let gross = lim * REACQUIRE_GROSS_FACTOR;
+        let allowed = after_gap || self.rejections >= REACQUIRE_AFTER_REJECTIONS || vec3::norm(eps) > gross;
+        let agrees = self.reset_candidate.is_some_and(|prev| vec3::sub(eps, prev).iter().all(|x| x.abs() <= lim));
+        if allowed && agrees {
+            att.q = qm;
+            self.observer.reset_attitude_with(r);
+            counters.resets += 1;
+            self.reset_candidate = None;
+            self.force_reacquire = false;
+            self.rejections = 0;
+            return true;
+        }
+        self.reset_candidate = Some(eps);
         counters.outliers += 1;
         false
     }
 
     /// The observer's correction with δ; false when its gate rejects δ.
-    fn apply(&mut self, t: f64, delta: Vec3, qm: Quat, att: &mut Attitude, counters: &mut Counters) -> bool {
-        match self.observer.correct(delta) {
+    fn apply(&mut self, t: f64, delta: Vec3, qm: Quat, r: &Mat3, att: &mut Attitude, counters: &mut Counters) -> bool {
+        match self.observer.correct_with(delta, r) {
             Correction::Applied { dphi_rad, bias_rad_s } => {
                 let q = att.q.mul(&Quat::from_rotvec(dphi_rad));
                 att.q = q.normalized().unwrap_or(qm);
-                self.forecast.record(t, bias_rad_s);
+                self.forecast.record(t, bias_rad_s, self.observer.bias_sigma_rad_s());
                 counters.corrections += 1;
                 true
             }
@@ -323,21 +404,38 @@ impl CorrectionStage {
     }
 
     /// Attitude reset after a gap, but not to an outlier: the sample must pass the gate of the
-    /// (grown) predicted covariance, or agree with the previous post-gap sample.
-    fn reset_after_gap(&mut self, delta: Vec3, qm: Quat, att: &mut Attitude, counters: &mut Counters) -> bool {
-        let lim = self.reset_agreement_rad();
-        let confirmed = self.reset_candidate.is_some_and(|prev| vec3::sub(delta, prev).iter().all(|x| x.abs() <= lim));
-        if self.observer.passes_gate(delta) || confirmed {
+    /// (grown) predicted covariance, or agree with the previous rejected sample.
+    fn reset_after_gap(
+        &mut self,
+        delta: Vec3,
+        qm: Quat,
+        r: &Mat3,
+        att: &mut Attitude,
+        counters: &mut Counters,
+    ) -> bool {
+        if self.observer.passes_gate_with(delta, r) && !self.force_reacquire {
             att.q = qm;
-            self.observer.reset_attitude();
+            self.observer.reset_attitude_with(r);
             counters.resets += 1;
             self.reset_candidate = None;
-            true
-        } else {
-            self.reset_candidate = Some(delta);
-            counters.outliers += 1;
-            false
+            self.rejections = 0;
+            return true;
         }
+        self.reacquire_or_reject(qm, r, att, counters, true)
+    }
+
+    /// The increments can no longer be trusted to have carried the attitude (gyro saturation): the next
+    /// samples re-acquire it (confirmed by two agreeing samples) instead of correcting it, so no bias is
+    /// learnt from the error.
+    pub fn require_reacquisition(&mut self) {
+        self.force_reacquire = true;
+        self.reset_candidate = None;
+    }
+
+    /// True while the attitude waits for a re-acquisition.
+    #[must_use]
+    pub fn reacquisition_pending(&self) -> bool {
+        self.force_reacquire
     }
 
     /// A restart: the accumulated rotation is dropped (the attitude is re-taken from the next sample).

@@ -131,7 +131,15 @@ impl Sins {
             cfg: *cfg,
             p_out: d.p_out,
             clock: Clock::new(cfg.tq_s, d.n, Self::grid_steps(cfg, d.n, d.p_out)),
-            front: Front::new(&cfg.calibration),
+            front: Front::new(
+                &cfg.calibration,
+                crate::screen::config_for(
+                    cfg.tq_s,
+                    cfg.noise.arw_rad_rt_s,
+                    cfg.max_angular_accel_rad_s2,
+                    cfg.gyro_rate_limit_rad_s,
+                ),
+            ),
             motion,
             correct: CorrectionStage::new(cfg, d.n),
             output: Output::default(),
@@ -240,7 +248,16 @@ impl Sins {
                 status = Status::Restarted;
             }
         }
-        let raw = match self.front.screen(dtheta_g_rad) {
+        let checked = self.front.check(dtheta_g_rad);
+        if checked.spike {
+            self.counters.gyro_spikes += 1;
+        }
+        if checked.saturated {
+            self.counters.gyro_saturated += 1;
+            // The increments no longer carry the attitude: re-acquire it from the AS, learn no bias.
+            self.correct.require_reacquisition();
+        }
+        let raw = match checked.raw {
             Some(raw) => raw,
             None => {
                 self.counters.bad_increments += 1;
@@ -472,7 +489,9 @@ impl Sins {
 
     fn emit_estimate(&mut self, t: f64, q: Quat, w: Vec3, corrected: bool) {
         let obs = self.correct.observer();
+        let quality = !self.correct.reacquisition_pending();
         self.output.emit(SinsEstimate {
+            quality,
             t_s: t,
             q_bi: q.canonical(),
             omega_b_rad_s: w,

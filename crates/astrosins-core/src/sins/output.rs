@@ -25,6 +25,9 @@ pub struct SinsEstimate {
     pub attitude_sigma_rad: f64,
     /// 1σ bias uncertainty per axis [rad/s].
     pub bias_sigma_rad_s: f64,
+    /// False when the estimator cannot vouch for this estimate (a gyro saturation not yet followed by
+    /// a re-acquisition of the attitude from the AS).
+    pub quality: bool,
 }
 
 /// Event counters: every input sample ends in exactly one of them (or several for AS samples:
@@ -35,6 +38,10 @@ pub struct Counters {
     pub gyro_samples: u64,
     /// Non-finite increments replaced.
     pub bad_increments: u64,
+    /// Spikes replaced by the median of their neighbours ([`crate::screen`]).
+    pub gyro_spikes: u64,
+    /// Increments at saturation (flat top or the configured rate limit).
+    pub gyro_saturated: u64,
     /// Missing gyro samples filled by rate hold.
     pub gyro_filled: u64,
     /// Restarts after long gaps.

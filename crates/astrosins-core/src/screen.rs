@@ -1,0 +1,169 @@
+//! Screening of the gyro increments before any estimator uses them: spikes and saturation.
+//!
+//! **Spikes** (single-event upsets, telemetry bit errors: an increment ×1000) are increments that no
+//! physical motion explains. Each increment is compared, per axis, with the median of itself and the
+//! previous [`SPIKE_WINDOW`] − 1 accepted increments (causal: the same test in real time and
+//! offline). It is a spike when it departs from that median by more than
+//! `α_max·Tq² + 8·1.4826·MAD + 6·σ_i` on some axis: the change of increment a body can make with
+//! angular acceleration α_max in one step, the local spread of the increments (robust: median
+//! absolute deviation, scaled to σ for Gaussian data), and six times the increment noise σ_i. A spike
+//! is replaced by the median (the motion of its neighbours) and counted; the window keeps the
+//! replacement, so a burst of up to half the window is caught too.
+//!
+//! **Saturation** (a rate beyond the gyro's range): the gyro outputs its limit, so the increments of
+//! that axis are flat-topped. Detected when an increment reaches the configured rate limit (×0.999), or
+//! when [`FLAT_RUN`] consecutive increments of an axis are identical to roundoff while the rate on that
+//! axis exceeds [`FLAT_MIN_RATE_RAD_S`] (noise makes real increments differ in their last digits).
+//! The estimator cannot carry the attitude through a saturation: the caller flags its outputs and
+//! re-acquires the attitude from the star tracker.
+
+use crate::math::Vec3;
+use crate::ring::Ring;
+
+/// Increments in the median window (the current one and the six before it).
+pub const SPIKE_WINDOW: usize = 7;
+/// Consecutive identical increments on an axis that count as a flat top.
+pub const FLAT_RUN: u32 = 4;
+/// A flat top only counts above this rate on its axis [rad/s] (1 °/s): a resting, noise-free gyro
+/// repeats its increments too.
+pub const FLAT_MIN_RATE_RAD_S: f64 = core::f64::consts::PI / 180.0;
+/// Default largest angular acceleration of the body [rad/s²] (100 °/s²: far above what wheels or
+/// CMGs give an agile satellite, and above the 22 °/s² of 5″ of jitter at 20 Hz).
+pub const DEFAULT_MAX_ANGULAR_ACCEL_RAD_S2: f64 = 100.0 * core::f64::consts::PI / 180.0;
+/// MAD → σ for Gaussian data.
+const MAD_TO_SIGMA: f64 = 1.4826;
+/// Spread and noise multipliers of the spike threshold.
+const SPREAD_K: f64 = 8.0;
+const NOISE_K: f64 = 6.0;
+
+/// What the screen decided for one increment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Screened {
+    /// The increment to use [rad].
+    pub increment: Vec3,
+    /// It was a spike (replaced by the median of its neighbours).
+    pub spike: bool,
+    /// The gyro is saturated at this increment.
+    pub saturated: bool,
+}
+
+/// The screen's configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScreenConfig {
+    /// Gyro period Tq [s].
+    pub tq_s: f64,
+    /// 1σ noise of one increment [rad] (ARW·√Tq).
+    pub increment_sigma_rad: f64,
+    /// Largest angular acceleration of the body [rad/s²] (≤ 0 or non-finite: no spike screening).
+    pub max_angular_accel_rad_s2: f64,
+    /// Gyro rate limit per axis [rad/s] (non-finite: unknown, flat tops only).
+    pub rate_limit_rad_s: f64,
+}
+
+/// The increment screen (fixed size, no heap).
+#[derive(Clone, Copy, Debug)]
+pub struct Screen {
+    cfg: ScreenConfig,
+    recent: Ring<Vec3, SPIKE_WINDOW>,
+    flat: [u32; 3],
+    last: Vec3,
+}
+
+fn median_of(v: &mut [f64]) -> f64 {
+    v.sort_unstable_by(f64::total_cmp);
+    let n = v.len();
+    match (v.get(n / 2), n % 2) {
+        (Some(hi), 1) => *hi,
+        (Some(hi), _) => v.get(n / 2 - 1).map_or(*hi, |lo| 0.5 * (lo + hi)),
+        (None, _) => 0.0,
+    }
+}
+
+impl Screen {
+    /// A screen with configuration `cfg`.
+    #[must_use]
+    pub fn new(cfg: ScreenConfig) -> Self {
+        Self { cfg, recent: Ring::new(), flat: [0; 3], last: [f64::NAN; 3] }
+    }
+
+    /// Forgets the history (after a gap).
+    pub fn restart(&mut self) {
+        self.recent.clear();
+        self.flat = [0; 3];
+        self.last = [f64::NAN; 3];
+    }
+
+    /// Screens a finite increment (body or gyro axes, as long as the caller is consistent).
+    pub fn check(&mut self, x: Vec3) -> Screened {
+        let saturated = self.saturation(x);
+        let (increment, spike) = match self.spike_median(x) {
+            Some(m) => (m, true),
+            None => (x, false),
+        };
+        self.recent.slide(increment);
+        Screened { increment, spike, saturated }
+    }
+
+    /// The median of the window with `x` when `x` is a spike, else None.
+    fn spike_median(&self, x: Vec3) -> Option<Vec3> {
+        let c = &self.cfg;
+        if !(c.max_angular_accel_rad_s2.is_finite() && c.max_angular_accel_rad_s2 > 0.0) || self.recent.len() < 4 {
+            return None;
+        }
+        let physical = c.max_angular_accel_rad_s2 * c.tq_s * c.tq_s + NOISE_K * c.increment_sigma_rad;
+        let mut med = [0.0; 3];
+        let mut spike = false;
+        for axis in 0..3 {
+            let mut v = [0.0; SPIKE_WINDOW];
+            let mut n = 0;
+            for (slot, r) in v.iter_mut().zip(self.recent.iter()) {
+                *slot = r[axis];
+                n += 1;
+            }
+            if let Some(slot) = v.get_mut(n) {
+                *slot = x[axis];
+                n += 1;
+            }
+            let m = median_of(&mut v[..n]);
+            let mut dev = [0.0; SPIKE_WINDOW];
+            for (d, val) in dev.iter_mut().zip(v.iter()).take(n) {
+                *d = (val - m).abs();
+            }
+            let mad = median_of(&mut dev[..n]);
+            med[axis] = m;
+            if (x[axis] - m).abs() > physical + SPREAD_K * MAD_TO_SIGMA * mad {
+                spike = true;
+            }
+        }
+        spike.then_some(med)
+    }
+
+    fn saturation(&mut self, x: Vec3) -> bool {
+        let c = &self.cfg;
+        let mut sat = false;
+        for ((xi, last), run) in x.iter().zip(self.last.iter()).zip(self.flat.iter_mut()) {
+            let rate = xi.abs() / c.tq_s;
+            if c.rate_limit_rad_s.is_finite() && rate >= 0.999 * c.rate_limit_rad_s {
+                sat = true;
+            }
+            let same = (xi - last).abs() <= 1e-12 * xi.abs();
+            *run = if same && rate >= FLAT_MIN_RATE_RAD_S { *run + 1 } else { 0 };
+            if *run + 1 >= FLAT_RUN {
+                sat = true;
+            }
+        }
+        self.last = x;
+        sat
+    }
+}
+
+/// The screen configuration of an estimator with gyro period `tq_s` and ARW `arw_rad_rt_s`.
+#[must_use]
+pub fn config_for(tq_s: f64, arw_rad_rt_s: f64, max_accel_rad_s2: f64, rate_limit_rad_s: f64) -> ScreenConfig {
+    ScreenConfig {
+        tq_s,
+        increment_sigma_rad: arw_rad_rt_s * libm::sqrt(tq_s),
+        max_angular_accel_rad_s2: max_accel_rad_s2,
+        rate_limit_rad_s,
+    }
+}
