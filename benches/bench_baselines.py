@@ -8,7 +8,6 @@ Run: ``.venv/bin/python benches/bench_baselines.py [REPEATS]``.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ from astrosins import attitude as att
 from astrosins import baselines as bl
 from astrosins.config import calibration_from_telemetry, noise_from_telemetry
 from astrosins.simulate import simulate
+from astrosins.units import ARCSEC_PER_RAD
 from ut_baselines_support import numpy_mekf
 
 
@@ -46,7 +46,7 @@ def main() -> None:
     q_np = numpy_mekf(tel, noise, cal)
     t_np = time.perf_counter() - t0
     est = bl.run_mekf(tel.gyro, tel.star, noise=noise, calibration=cal)
-    diff = float(np.max(np.linalg.norm(att.attitude_error(q_np, est.q), axis=1))) * 180 * 3600 / math.pi
+    diff = float(np.max(np.linalg.norm(att.attitude_error(q_np, est.q), axis=1))) * ARCSEC_PER_RAD
     print(f"paper scenario: {n} gyro samples, {len(tel.star)} AS samples; best of {repeats}")
     print(f"{'run':34s} {'total [ms]':>11s} {'per gyro sample [ns]':>21s}")
     rows = [

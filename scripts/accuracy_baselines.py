@@ -24,7 +24,8 @@ sys.path.insert(0, str(ROOT / "tests"))  # the analytic constant-rate pass of th
 from astrosins import attitude as att  # noqa: E402
 from astrosins import baselines as bl  # noqa: E402
 from astrosins.telemetry import SensorNoise  # noqa: E402
-from ut_baselines_support import ARCSEC, constant_rate_pass  # noqa: E402
+from astrosins.units import RAD_PER_ARCSEC  # noqa: E402
+from ut_baselines_support import constant_rate_pass  # noqa: E402
 
 BOUND_CASES = [
     # label, σ_n ["], σ_v ["/√s], σ_u ["/s^1.5], Δt [s]
@@ -33,7 +34,13 @@ BOUND_CASES = [
     ("coarse AS, MEMS gyro, 1 Hz", 10.0, 5.0, 0.05, 1.0),
     ("gyro-noise dominated", 1.0, 6.0, 0.1, 0.25),
     ("RRW dominated, 0.1 Hz", 2.0, 1e-3, 0.5, 10.0),
-    ("C&J example gyro, 17.9″ AS, 1 Hz", 8.7e-5 / ARCSEC, 10**0.5 * 1e-7 / ARCSEC, 10**0.5 * 1e-10 / ARCSEC, 1.0),
+    (
+        "C&J example gyro, 17.9″ AS, 1 Hz",
+        8.7e-5 / RAD_PER_ARCSEC,
+        10**0.5 * 1e-7 / RAD_PER_ARCSEC,
+        10**0.5 * 1e-10 / RAD_PER_ARCSEC,
+        1.0,
+    ),
 ]
 
 MC_SETS = [
@@ -52,17 +59,17 @@ def bound_table() -> list[str]:
         "|---|---:|---:|---:|---:|---|---|---:|---:|",
     ]
     for label, sn, sv, su, dt in BOUND_CASES:
-        f = bl.farrenkopf(sn * ARCSEC, sv * ARCSEC, su * ARCSEC, dt)
-        r = bl.riccati_steady_state(sn * ARCSEC, sv * ARCSEC, su * ARCSEC, dt)
+        f = bl.farrenkopf(sn * RAD_PER_ARCSEC, sv * RAD_PER_ARCSEC, su * RAD_PER_ARCSEC, dt)
+        r = bl.riccati_steady_state(sn * RAD_PER_ARCSEC, sv * RAD_PER_ARCSEC, su * RAD_PER_ARCSEC, dt)
         diff = 0.0
         for key in ("cov_post", "cov_pre"):
             a, b = np.asarray(f[key]), np.asarray(r[key])
             diff = max(diff, float(np.max(np.abs(a - b) / np.abs(b))))
         lines.append(
             f"| {label} | {sn:.3g} | {sv:.3g} | {su:.3g} | {dt:g} | "
-            f"{f['attitude_post_rad'] / ARCSEC:.4g} / {f['attitude_pre_rad'] / ARCSEC:.4g} / "
-            f"{f['attitude_mean_rad'] / ARCSEC:.4g} | "
-            f"{f['bias_post_rad_s'] / ARCSEC:.3g} / {f['bias_pre_rad_s'] / ARCSEC:.3g} | "
+            f"{f['attitude_post_rad'] / RAD_PER_ARCSEC:.4g} / {f['attitude_pre_rad'] / RAD_PER_ARCSEC:.4g} / "
+            f"{f['attitude_mean_rad'] / RAD_PER_ARCSEC:.4g} | "
+            f"{f['bias_post_rad_s'] / RAD_PER_ARCSEC:.3g} / {f['bias_pre_rad_s'] / RAD_PER_ARCSEC:.3g} | "
             f"{diff:.1e} | {r['iterations']} |"
         )
     return lines
@@ -82,7 +89,7 @@ def mc_table(runs: int, duration_s: float) -> list[str]:
         to_s = 0.25
         s_v = gn * math.sqrt(32.0) * math.sqrt(to_s) / sn
         t_from = max(20.0, 20.0 * to_s / s_v)
-        noise = SensorNoise(gn * ARCSEC * math.sqrt(32.0), 1e-4 * ARCSEC, sn * ARCSEC)
+        noise = SensorNoise(gn * RAD_PER_ARCSEC * math.sqrt(32.0), 1e-4 * RAD_PER_ARCSEC, sn * RAD_PER_ARCSEC)
         bound = bl.bound_for(noise, to_s)
         e_post, e_all, e_sm, n6, n3, nis, ns3 = [], [], [], [], [], [], []
         for k in range(runs):
@@ -125,10 +132,10 @@ def mc_table(runs: int, duration_s: float) -> list[str]:
             return 100.0 * float(np.mean((series >= lo) & (series <= hi)))
 
         def rms(v: list[np.ndarray]) -> float:
-            return float(np.sqrt(np.mean(np.concatenate(v) ** 2))) / ARCSEC
+            return float(np.sqrt(np.mean(np.concatenate(v) ** 2))) / RAD_PER_ARCSEC
 
         rp, ra, rs = rms(e_post), rms(e_all), rms(e_sm)
-        bp, bm = bound["attitude_post_rad"] / ARCSEC, bound["attitude_mean_rad"] / ARCSEC
+        bp, bm = bound["attitude_post_rad"] / RAD_PER_ARCSEC, bound["attitude_mean_rad"] / RAD_PER_ARCSEC
         lines.append(
             f"| {label} | {bp:.4f} | {rp:.4f} | {rp / bp:.3f} | {bm:.4f} | {ra:.4f} | {ra / bm:.3f} "
             f"| {np.mean(a6) / 6:.3f} ({inband(a6, 6):.0f} %) | {np.mean(a3) / 3:.3f} ({inband(a3, 3):.0f} %) "
@@ -205,9 +212,9 @@ def sim_constant_rate_table(runs: int) -> list[str]:
             es.append(att.attitude_error(sm.estimate.q, q_true)[est.t >= 20.0])
             nis.append(res.nis[res.outcome == "accepted"])
         assert noise is not None
-        b = bl.bound_for(noise, 0.25)["attitude_post_rad"] / ARCSEC
-        r = float(np.sqrt(np.mean(np.concatenate(e) ** 2))) / ARCSEC
-        rs = float(np.sqrt(np.mean(np.concatenate(es) ** 2))) / ARCSEC
+        b = bl.bound_for(noise, 0.25)["attitude_post_rad"] / RAD_PER_ARCSEC
+        r = float(np.sqrt(np.mean(np.concatenate(e) ** 2))) / RAD_PER_ARCSEC
+        rs = float(np.sqrt(np.mean(np.concatenate(es) ** 2))) / RAD_PER_ARCSEC
         lines.append(
             f"| {rate} | {gn} | {b:.4f} | {r:.4f} | {r / b:.3f} | {np.mean(np.concatenate(nis)) / 3:.3f} | {rs:.4f} |"
         )

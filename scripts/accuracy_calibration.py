@@ -11,7 +11,6 @@ Usage: ``python scripts/accuracy_calibration.py [--out docs/accuracy-calibration
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,8 +19,8 @@ import numpy as np
 
 from astrosins import calibrate as cm
 from astrosins.simulate import simulate
+from astrosins.units import RAD_PER_ARCSEC
 
-ARCSEC = math.pi / 180 / 3600
 GOAL_M = 5e-6  # 0.0005 %
 GOAL_DELTA_ARCSEC = 1.0
 
@@ -117,9 +116,11 @@ def run(sets: list[CaseSet]) -> tuple[dict[tuple[str, str], Result], float]:
                     r.failures.append(f"seed {seed}: {e['error']}")
                     continue
                 r.dm.append(float(e["scale_error"]) - m_true)
-                r.dd.append((np.asarray(e["misalignment_rad"]) - d_true) / ARCSEC)
+                r.dd.append((np.asarray(e["misalignment_rad"]) - d_true) / RAD_PER_ARCSEC)
                 r.sm.append(float(e.get("scale_error_sigma_corr", e["scale_error_sigma"])))
-                r.sd.append(np.asarray(e.get("misalignment_sigma_corr_rad", e["misalignment_sigma_rad"])) / ARCSEC)
+                r.sd.append(
+                    np.asarray(e.get("misalignment_sigma_corr_rad", e["misalignment_sigma_rad"])) / RAD_PER_ARCSEC
+                )
     n_runs = sum(len(cs.seeds) for cs in sets)
     return out, cal_time / n_runs
 
@@ -170,7 +171,7 @@ def ablation() -> list[str]:
             for method in ("rigid", "paper"):
                 e = rep[method]
                 dm = abs(float(e["scale_error"]) - m_true) * 1e6
-                dd = float(np.linalg.norm(np.asarray(e["misalignment_rad"]) - d_true)) / ARCSEC
+                dd = float(np.linalg.norm(np.asarray(e["misalignment_rad"]) - d_true)) / RAD_PER_ARCSEC
                 cells += [f"{dm:.4f}", f"{dd:.4f}"]
             lines.append(f"| {order} | {2 * half + 1} | {gyro_rate} | " + " | ".join(cells) + " |")
     return lines

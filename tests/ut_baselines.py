@@ -15,7 +15,8 @@ from astrosins import baselines as bl
 from astrosins import io
 from astrosins.cli import app
 from astrosins.telemetry import Calibration, SensorNoise, StarData
-from ut_baselines_support import ARCSEC, constant_rate_pass, numpy_mekf
+from astrosins.units import RAD_PER_ARCSEC
+from ut_baselines_support import constant_rate_pass, numpy_mekf
 
 # Closed form vs Riccati fixed point (the brief's figure).
 BOUND_REL_TOL = 1e-9
@@ -26,7 +27,7 @@ STEADY_FROM_S = 30.0
 
 def _noise(tel) -> SensorNoise:  # type: ignore[no-untyped-def]
     m = tel.meta
-    return SensorNoise(m["gyro_noise_rad"] / math.sqrt(m["tq_s"]), 1e-4 * ARCSEC, m["star_noise_rad"])
+    return SensorNoise(m["gyro_noise_rad"] / math.sqrt(m["tq_s"]), 1e-4 * RAD_PER_ARCSEC, m["star_noise_rad"])
 
 
 def _att_rms_per_axis(est, tel, t_from: float = STEADY_FROM_S) -> float:  # type: ignore[no-untyped-def]
@@ -42,8 +43,8 @@ def _att_rms_per_axis(est, tel, t_from: float = STEADY_FROM_S) -> float:  # type
     [(0.33, 0.02 * 32**0.5, 1e-4, 0.25), (5.0, 1.0, 0.01, 1.0), (1.0, 6.0, 0.1, 0.1)],
 )
 def test_farrenkopf_matches_riccati(sn: float, sv: float, su: float, dt: float) -> None:
-    f = bl.farrenkopf(sn * ARCSEC, sv * ARCSEC, su * ARCSEC, dt)
-    r = bl.riccati_steady_state(sn * ARCSEC, sv * ARCSEC, su * ARCSEC, dt)
+    f = bl.farrenkopf(sn * RAD_PER_ARCSEC, sv * RAD_PER_ARCSEC, su * RAD_PER_ARCSEC, dt)
+    r = bl.riccati_steady_state(sn * RAD_PER_ARCSEC, sv * RAD_PER_ARCSEC, su * RAD_PER_ARCSEC, dt)
     for key in ("attitude_post_rad", "attitude_pre_rad", "attitude_mean_rad", "bias_post_rad_s", "bias_pre_rad_s"):
         assert f[key] == pytest.approx(r[key], rel=BOUND_REL_TOL), key
     assert r["iterations"] > 0
@@ -51,8 +52,8 @@ def test_farrenkopf_matches_riccati(sn: float, sv: float, su: float, dt: float) 
 
 def test_farrenkopf_design_figure_and_errors() -> None:
     # DESIGN §7: ≈0.14″ per axis at 0.02″ per increment (exact: 0.131″ after, 0.151″ before an update).
-    f = bl.farrenkopf(0.33 * ARCSEC, 0.02 * 32**0.5 * ARCSEC, 1e-4 * ARCSEC, 0.25)
-    assert f["attitude_post_rad"] / ARCSEC == pytest.approx(0.14, rel=0.1)
+    f = bl.farrenkopf(0.33 * RAD_PER_ARCSEC, 0.02 * 32**0.5 * RAD_PER_ARCSEC, 1e-4 * RAD_PER_ARCSEC, 0.25)
+    assert f["attitude_post_rad"] / RAD_PER_ARCSEC == pytest.approx(0.14, rel=0.1)
     with pytest.raises(ValueError, match="sigma_n"):
         bl.farrenkopf(0.0, 1.0, 1.0, 1.0)
 
@@ -68,11 +69,11 @@ def test_mekf_on_a_constant_rate_pass_meets_the_bound() -> None:
     bound = bl.bound_for(noise, tel.meta["to_s"])
     # Gyro-rate outputs see the interval-averaged variance.
     rms = _att_rms_per_axis(est, tel)
-    assert rms == pytest.approx(bound["attitude_mean_rad"] / ARCSEC, rel=SINGLE_PASS_REL_TOL)
+    assert rms == pytest.approx(bound["attitude_mean_rad"] / RAD_PER_ARCSEC, rel=SINGLE_PASS_REL_TOL)
     # Its own σ agrees with the bound too (steady state), and the bias is restored.
     late = est.t >= 60.0
     assert np.sqrt(np.mean(est.sigma[late] ** 2)) == pytest.approx(bound["attitude_mean_rad"], rel=0.05)
-    b_err = (est.bias[late] - np.asarray(tel.meta["bias_rad_s"])) / ARCSEC
+    b_err = (est.bias[late] - np.asarray(tel.meta["bias_rad_s"])) / RAD_PER_ARCSEC
     assert np.sqrt(np.mean(b_err**2)) < 0.05  # ″/s: σ_b ≈ σ_v/√T ≈ 0.01″/s here
     used = res.nis[res.outcome == "accepted"]
     assert len(used) > 400 and np.mean(used) == pytest.approx(3.0, rel=0.1)
@@ -99,8 +100,8 @@ def test_calibration_is_applied() -> None:
     b_true = np.asarray(tel.meta["bias_rad_s"])
     late = good.t >= 60.0
     # Uncalibrated, b̂ absorbs (m I + [Δ×]) ω ≈ 2e-3 × 1600″/s ≈ 3″/s (DESIGN §7's trap).
-    assert np.max(np.abs(good.bias[late] - b_true)) / ARCSEC < 0.1
-    assert np.max(np.abs(raw.bias[late] - b_true)) / ARCSEC > 1.0
+    assert np.max(np.abs(good.bias[late] - b_true)) / RAD_PER_ARCSEC < 0.1
+    assert np.max(np.abs(raw.bias[late] - b_true)) / RAD_PER_ARCSEC > 1.0
 
 
 def test_output_period_and_invalid_samples() -> None:
@@ -135,7 +136,7 @@ def test_per_head_noise_keeps_the_filter_consistent() -> None:
 
     e = metrics.errors(res.estimate, tel.truth).attitude_arcsec[res.estimate.t > 30.0]
     assert res.estimate.sigma is not None
-    s = res.estimate.sigma[res.estimate.t > 30.0] / ARCSEC
+    s = res.estimate.sigma[res.estimate.t > 30.0] / RAD_PER_ARCSEC
     assert np.sqrt(np.mean(e[:, 0] ** 2)) > 2.0 * np.sqrt(np.mean(e[:, 1] ** 2))
     assert np.mean(s[:, 0]) > 2.0 * np.mean(s[:, 1])
 
@@ -215,7 +216,7 @@ def test_core_matches_an_independent_numpy_mekf() -> None:
     est = bl.run_mekf(tel.gyro, tel.star, cfg, noise=noise, calibration=cal, output_period_s=tel.gyro.tq_s)
     q_np = numpy_mekf(tel, noise, cal)
     # Both round at ≈1e-16 per step over 640 steps: 1e-9″ leaves a wide margin, far below any effect.
-    assert np.max(np.linalg.norm(att.attitude_error(q_np, est.q), axis=1)) / ARCSEC < 1e-9
+    assert np.max(np.linalg.norm(att.attitude_error(q_np, est.q), axis=1)) / RAD_PER_ARCSEC < 1e-9
 
 
 def test_cli_compare_on_a_simulated_directory(tmp_path: Path) -> None:

@@ -9,8 +9,7 @@ import numpy as np
 
 from astrosins import attitude as att
 from astrosins.telemetry import Calibration, GyroData, Segment, SensorNoise, StarData, Telemetry, TruthData
-
-ARCSEC = np.pi / 180.0 / 3600.0
+from astrosins.units import RAD_PER_ARCSEC, RAD_PER_DEG
 
 
 def constant_rate_pass(
@@ -35,23 +34,23 @@ def constant_rate_pass(
     rng = np.random.default_rng(seed)
     n = round(duration_s / tq_s)
     t = np.arange(1, n + 1) * tq_s
-    w = np.asarray(omega_deg_s) * np.pi / 180.0
+    w = np.asarray(omega_deg_s) * RAD_PER_DEG
     q0 = att.from_rotvec(rng.normal(size=3))
-    b = np.asarray(bias_arcsec_s) * ARCSEC
+    b = np.asarray(bias_arcsec_s) * RAD_PER_ARCSEC
 
     def q_at(tt: np.ndarray) -> np.ndarray:
         return att.multiply(np.broadcast_to(q0, (len(tt), 4)), att.from_rotvec(np.outer(tt, w)))
 
-    s_delta = att.to_dcm(att.from_rotvec(np.asarray(misalignment_arcsec) * ARCSEC)).T
+    s_delta = att.to_dcm(att.from_rotvec(np.asarray(misalignment_arcsec) * RAD_PER_ARCSEC)).T
     body = np.broadcast_to((w - b) * tq_s, (n, 3))
-    dtheta = (1.0 - scale_error) * body @ s_delta.T + rng.normal(scale=gyro_noise_arcsec * ARCSEC, size=(n, 3))
+    dtheta = (1.0 - scale_error) * body @ s_delta.T + rng.normal(scale=gyro_noise_arcsec * RAD_PER_ARCSEC, size=(n, 3))
     t_star = np.concatenate([[0.0], t[star_every - 1 :: star_every]])
     if head_q_bh is None:
-        v = rng.normal(scale=star_noise_arcsec * ARCSEC, size=(len(t_star), 3))
+        v = rng.normal(scale=star_noise_arcsec * RAD_PER_ARCSEC, size=(len(t_star), 3))
         head = None
     else:
         assert head_noise_arcsec is not None
-        nh = rng.normal(size=(len(t_star), 3)) * np.asarray(head_noise_arcsec) * ARCSEC
+        nh = rng.normal(size=(len(t_star), 3)) * np.asarray(head_noise_arcsec) * RAD_PER_ARCSEC
         v = att.rotate(np.broadcast_to(head_q_bh, (len(t_star), 4)), nh)
         head = np.zeros(len(t_star), dtype=np.int64)
     q_star = att.multiply(q_at(t_star), att.from_rotvec(v))
@@ -61,9 +60,9 @@ def constant_rate_pass(
         "to_s": star_every * tq_s,
         "bias_rad_s": b.tolist(),
         "scale_error": scale_error,
-        "misalignment_rad": (np.asarray(misalignment_arcsec) * ARCSEC).tolist(),
-        "gyro_noise_rad": gyro_noise_arcsec * ARCSEC,
-        "star_noise_rad": star_noise_arcsec * ARCSEC,
+        "misalignment_rad": (np.asarray(misalignment_arcsec) * RAD_PER_ARCSEC).tolist(),
+        "gyro_noise_rad": gyro_noise_arcsec * RAD_PER_ARCSEC,
+        "star_noise_rad": star_noise_arcsec * RAD_PER_ARCSEC,
         "seed": seed,
     }
     return Telemetry(
@@ -96,7 +95,7 @@ def numpy_mekf(tel: Telemetry, noise: SensorNoise, cal: Calibration) -> np.ndarr
     b = np.zeros(3)
     p = np.zeros((6, 6))
     p[:3, :3] = r
-    p[3:, 3:] = (10.0 * math.pi / 180 / 3600) ** 2 * np.eye(3)
+    p[3:, 3:] = (10.0 * RAD_PER_ARCSEC) ** 2 * np.eye(3)
     a_prev = None
     star_idx = {round(t / tq): i for i, t in enumerate(tel.star.t)}
     out = np.empty((len(tel.gyro), 4))

@@ -9,7 +9,6 @@ code): ``Λ(t) = Λ0 ∘ Λ_z(θ1) ∘ Λ_y(θ2) ∘ Λ_x(θ3)`` with analytic a
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -21,9 +20,8 @@ from astrosins import _native, io
 from astrosins import calibrate as cm
 from astrosins.cli import app
 from astrosins.telemetry import Calibration, GyroData, StarData
+from astrosins.units import RAD_PER_ARCSEC, RAD_PER_DEG
 
-ARCSEC = math.pi / 180 / 3600
-DEG = math.pi / 180
 TQ, TO_PER_TQ = 0.03125, 8
 
 # QUEST vs scipy's SVD-based align_vectors on the same weighted problem: both are exact optima in
@@ -84,7 +82,7 @@ class Motion:
 
 
 def paper_like_motion(variant: int = 0) -> Motion:
-    d = DEG
+    d = RAD_PER_DEG
     v = variant
     return Motion(
         [
@@ -97,7 +95,13 @@ def paper_like_motion(variant: int = 0) -> Motion:
 
 def single_axis_motion(axis: int) -> Motion:
     zero = (0.0, 0.0, 1.0, 0.0, [])
-    active = (0.1 * DEG, 0.05 * DEG, 41.0, 0.0, [(60, 80, 4 * DEG), (120, 180, -4 * DEG)])
+    active = (
+        0.1 * RAD_PER_DEG,
+        0.05 * RAD_PER_DEG,
+        41.0,
+        0.0,
+        [(60, 80, 4 * RAD_PER_DEG), (120, 180, -4 * RAD_PER_DEG)],
+    )
     prof = [zero, zero, zero]
     prof[2 - axis] = active  # profiles are about z, y, x
     return Motion(prof, q0=(0.0, 0.0, 0.0))
@@ -124,8 +128,8 @@ def telemetry(motion, m, delta_rad, bias_rad_s, *, gyro_noise=0.0, star_noise=0.
 
 
 TRUE_M = 1.5e-3
-TRUE_DELTA = np.array([25.0, -40.0, 12.0]) * ARCSEC
-TRUE_BIAS = np.array([1.0, -0.8, 0.3]) * ARCSEC
+TRUE_DELTA = np.array([25.0, -40.0, 12.0]) * RAD_PER_ARCSEC
+TRUE_BIAS = np.array([1.0, -0.8, 0.3]) * RAD_PER_ARCSEC
 
 
 @pytest.fixture(scope="module")
@@ -162,9 +166,9 @@ def test_noise_free_recovery(noise_free, method):
     gyro, star = noise_free
     cal = cm.calibrate(gyro, star, method=method)
     assert abs(cal.scale_error - TRUE_M) < NOISE_FREE_M_TOL
-    err = (np.asarray(cal.misalignment_rad) - TRUE_DELTA) / ARCSEC
+    err = (np.asarray(cal.misalignment_rad) - TRUE_DELTA) / RAD_PER_ARCSEC
     assert np.max(np.abs(err)) < NOISE_FREE_DELTA_TOL_ARCSEC
-    bias_err = (np.asarray(cal.stats["bias_rad_s"]) - TRUE_BIAS) / ARCSEC
+    bias_err = (np.asarray(cal.stats["bias_rad_s"]) - TRUE_BIAS) / RAD_PER_ARCSEC
     assert np.max(np.abs(bias_err)) < 1e-4  # ″/s, 1e-4 of the bias
     assert cal.stats["method"] == method
     assert cal.stats["sample_count"] > 100
@@ -177,18 +181,20 @@ def test_noisy_recovery_is_within_the_reported_uncertainty():
     # estimate stays within 4σ of its window-correlated 1σ (a statistical-consistency check).
     for seed, method in [(1, "rigid"), (2, "rigid"), (3, "rigid"), (1, "joint"), (2, "joint"), (3, "paper")]:
         gyro, star = telemetry(
-            paper_like_motion(seed), TRUE_M, TRUE_DELTA, TRUE_BIAS, gyro_noise=0.013 * ARCSEC,
-            star_noise=0.33 * ARCSEC, seed=seed,
+            paper_like_motion(seed), TRUE_M, TRUE_DELTA, TRUE_BIAS, gyro_noise=0.013 * RAD_PER_ARCSEC,
+            star_noise=0.33 * RAD_PER_ARCSEC, seed=seed,
         )  # fmt: skip
         cal = cm.calibrate(gyro, star, method=method)
         s = cal.stats[method]
         assert abs(cal.scale_error - TRUE_M) < 4 * s["scale_error_sigma_corr"] + 1e-7
         err = np.abs(np.asarray(cal.misalignment_rad) - TRUE_DELTA)
-        assert np.all(err < 4 * np.asarray(s["misalignment_sigma_corr_rad"]) + 0.01 * ARCSEC)
+        assert np.all(err < 4 * np.asarray(s["misalignment_sigma_corr_rad"]) + 0.01 * RAD_PER_ARCSEC)
 
 
 def test_single_axis_rotation_is_reported_unobservable():
-    gyro, star = telemetry(single_axis_motion(1), TRUE_M, TRUE_DELTA, TRUE_BIAS, star_noise=0.33 * ARCSEC, seed=4)
+    gyro, star = telemetry(
+        single_axis_motion(1), TRUE_M, TRUE_DELTA, TRUE_BIAS, star_noise=0.33 * RAD_PER_ARCSEC, seed=4
+    )
     for method in cm.METHODS:
         with pytest.raises(cm.CalibrationUnobservable, match="misalignment component about the axis") as exc:
             cm.calibrate(gyro, star, method=method)
@@ -281,7 +287,9 @@ def test_cli_calibrate_writes_json_and_prints_both_estimators(noise_free, tmp_pa
 
 def test_too_little_rotation_and_bad_settings():
     # 50 s of the first route only (≤ 0.5 °/s): the paper's estimator has no fast sample.
-    gyro, star = telemetry(paper_like_motion(0), TRUE_M, TRUE_DELTA, TRUE_BIAS, star_noise=0.33 * ARCSEC, duration=50.0)
+    gyro, star = telemetry(
+        paper_like_motion(0), TRUE_M, TRUE_DELTA, TRUE_BIAS, star_noise=0.33 * RAD_PER_ARCSEC, duration=50.0
+    )
     with pytest.raises(cm.CalibrationUnobservable, match="scale error m") as exc:
         cm.calibrate(gyro, star, method="paper")
     assert "scale error m" in exc.value.parameters
@@ -294,7 +302,7 @@ def test_too_little_rotation_and_bad_settings():
 def test_outliers_are_reported_in_the_stats(noise_free):
     gyro, star = noise_free
     q = star.q.copy()
-    bad = Rotation.from_quat(q[400, [1, 2, 3, 0]]) * Rotation.from_rotvec([30 * ARCSEC, 0, 0])
+    bad = Rotation.from_quat(q[400, [1, 2, 3, 0]]) * Rotation.from_rotvec([30 * RAD_PER_ARCSEC, 0, 0])
     q[400] = bad.as_quat()[[3, 0, 1, 2]]
     cal = cm.calibrate(gyro, StarData.from_arrays(star.t, q))
     assert cal.stats["outliers_rejected"] >= 1

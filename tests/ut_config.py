@@ -9,8 +9,7 @@ import pytest
 
 from astrosins.config import ConfigError, load_config
 from astrosins.telemetry import SensorNoise
-
-ARCSEC = math.pi / 180 / 3600
+from astrosins.units import RAD_PER_ARCSEC
 
 
 def _cfg(tmp_path: Path, text: str) -> Path:
@@ -23,7 +22,7 @@ def test_defaults_and_units(tmp_path: Path) -> None:
     assert load_config(None).noise == SensorNoise.paper_default()
     c = load_config(_cfg(tmp_path, "[sensors]\nnoise_arcsec_per_increment = 0.02\ntq_s = 0.015625\n[sins]\ng1 = 0.2\n"))
     # σ per increment = ARW·√Tq.
-    assert c.noise.arw_rad_rt_s == pytest.approx(0.02 * ARCSEC / math.sqrt(0.015625), rel=1e-15)
+    assert c.noise.arw_rad_rt_s == pytest.approx(0.02 * RAD_PER_ARCSEC / math.sqrt(0.015625), rel=1e-15)
     assert c.sins == {"g1": 0.2}  # passed on as written (an unknown key is an error: tests/ut_qa_cli.py)
 
 

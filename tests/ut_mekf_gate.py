@@ -14,8 +14,8 @@ from astrosins import sins
 from astrosins.config import EstimatorConfig, calibration_from_telemetry, noise_from_telemetry
 from astrosins.estimate import METHODS, run
 from astrosins.simulate import simulate
+from astrosins.units import RAD_PER_DEG
 
-DEG = math.pi / 180.0
 # The gate decides on the filter's |ω̂| (calibrated gyro + b̂, ARW ≈ 0.4″/s per 1/32 s sample):
 # against the true rate it can differ by ≪ 0.01 °/s; samples within this of the threshold are not judged.
 RATE_MARGIN_DEG_S = 0.01
@@ -49,7 +49,7 @@ def test_samples_are_skipped_exactly_on_fast_motion(seed: int) -> None:
     )
     # True rate at each star sample (the star clock is a subset of the truth/gyro clock).
     it = np.searchsorted(tel.truth.t, tel.star.t - 1e-9)
-    rate = np.linalg.norm(tel.truth.omega[np.clip(it, 0, len(tel.truth) - 1)], axis=1) / DEG
+    rate = np.linalg.norm(tel.truth.omega[np.clip(it, 0, len(tel.truth) - 1)], axis=1) / RAD_PER_DEG
     skipped = res.outcome == "rate_gated"
     clear = np.abs(rate - gate) > RATE_MARGIN_DEG_S
     assert skipped.sum() > 100  # the paper's maneuvers last ≈ 80 s at 4 Hz

@@ -7,6 +7,7 @@ import numpy as np
 from astrosins import attitude as att
 from astrosins import metrics
 from astrosins.telemetry import EstimateData, Segment, TruthData
+from astrosins.units import ARCSEC_PER_RAD, RAD_PER_ARCSEC
 
 # Round trip through rotation vectors of arcsec-sized errors: far below 1e-9 arcsec.
 METRIC_TOL_ARCSEC = 1e-9
@@ -17,15 +18,15 @@ def test_known_errors_are_recovered(rng: np.random.Generator) -> None:
     t = np.arange(n) * 0.25
     q = att.normalize(rng.normal(size=(n, 4)))
     w = rng.normal(scale=1e-3, size=(n, 3))
-    err_rad = rng.normal(scale=2.0 * att.RAD_PER_ARCSEC, size=(n, 3))
+    err_rad = rng.normal(scale=2.0 * RAD_PER_ARCSEC, size=(n, 3))
     q_est = att.multiply(q, att.from_rotvec(err_rad))
-    b_true = np.array([1.0, -0.8, 0.3]) * att.RAD_PER_ARCSEC
+    b_true = np.array([1.0, -0.8, 0.3]) * RAD_PER_ARCSEC
     est = EstimateData(t, q_est, w + 1e-6, np.tile(b_true * 1.02, (n, 1)))
     e = metrics.errors(est, TruthData(t, q, w), b_true)
-    np.testing.assert_allclose(e.attitude_arcsec, err_rad * metrics.ARCSEC, atol=METRIC_TOL_ARCSEC)
-    np.testing.assert_allclose(e.rate_arcsec_s, 1e-6 * metrics.ARCSEC, rtol=1e-9)
+    np.testing.assert_allclose(e.attitude_arcsec, err_rad * ARCSEC_PER_RAD, atol=METRIC_TOL_ARCSEC)
+    np.testing.assert_allclose(e.rate_arcsec_s, 1e-6 * ARCSEC_PER_RAD, rtol=1e-9)
     assert e.bias_arcsec_s is not None
-    np.testing.assert_allclose(e.bias_arcsec_s, np.tile(0.02 * b_true * metrics.ARCSEC, (n, 1)), rtol=1e-9)
+    np.testing.assert_allclose(e.bias_arcsec_s, np.tile(0.02 * b_true * ARCSEC_PER_RAD, (n, 1)), rtol=1e-9)
 
 
 def test_match_times_skips_unshared_instants() -> None:

@@ -10,6 +10,7 @@ import numpy as np
 from astrosins import attitude as att
 from astrosins import plots, report
 from astrosins.telemetry import EstimateData, GyroData, Segment, StarData, Telemetry, TruthData
+from astrosins.units import RAD_PER_ARCSEC
 
 
 def _tel(rng: np.random.Generator) -> tuple[Telemetry, EstimateData]:
@@ -17,7 +18,7 @@ def _tel(rng: np.random.Generator) -> tuple[Telemetry, EstimateData]:
     w = np.column_stack([np.sin(t / 3), np.cos(t / 5), 0.1 * t]) * 1e-3
     q = att.from_rotvec(np.cumsum(w, axis=0) * 0.25)
     err = att.from_rotvec(rng.normal(scale=1e-6, size=(len(t), 3)))
-    b = np.array([1.0, -0.8, 0.3]) * att.RAD_PER_ARCSEC
+    b = np.array([1.0, -0.8, 0.3]) * RAD_PER_ARCSEC
     tel = Telemetry(
         GyroData(t, w * 0.25),
         StarData.from_arrays(t, q),

@@ -21,10 +21,9 @@ from astrosins.simulate import (
     truth_at,
 )
 from astrosins.telemetry import Telemetry
+from astrosins.units import RAD_PER_ARCSEC, RAD_PER_DEG
 
 runner = CliRunner()
-DEG = np.pi / 180.0
-ARCSEC = np.pi / 180.0 / 3600.0
 
 # The paper's plan (§9): M1 [0,60) RM1 [60,80) M2 [80,120) RM2 [120,180) M3 [180,240].
 PAPER_PLAN = [
@@ -77,9 +76,9 @@ def test_clocks_and_meta(paper: Telemetry) -> None:
     assert [int(h.head[0]) for h in paper.star_heads] == [0, 1, 2]
     for key in ("tq_s", "to_s", "seed", "epoch", "bias_rad_s", "scale_error", "misalignment_rad"):
         assert key in paper.meta
-    assert paper.meta["gyro_noise_rad"] == pytest.approx(0.013 * ARCSEC)
-    assert paper.meta["star_noise_rad"] == pytest.approx(0.33 * ARCSEC, rel=1e-3)
-    np.testing.assert_allclose(np.array(paper.meta["bias_rad_s"]) / ARCSEC, [1.0, -0.8, 0.3])
+    assert paper.meta["gyro_noise_rad"] == pytest.approx(0.013 * RAD_PER_ARCSEC)
+    assert paper.meta["star_noise_rad"] == pytest.approx(0.33 * RAD_PER_ARCSEC, rel=1e-3)
+    np.testing.assert_allclose(np.array(paper.meta["bias_rad_s"]) / RAD_PER_ARCSEC, [1.0, -0.8, 0.3])
     assert np.linalg.norm(paper.truth.q, axis=1) == pytest.approx(1.0, abs=1e-14)
 
 
@@ -98,7 +97,7 @@ def test_seed_and_overrides(paper: Telemetry) -> None:
     assert paper.truth is not None and a.truth is not None
     np.testing.assert_array_equal(a.truth.q, paper.truth.q)
     b = simulate(overrides={"gyro.bias_arcsec_s": [2.0, 0.0, -1.0], "segment[1].peak_rate_deg_s": 4.5})
-    np.testing.assert_allclose(np.array(b.meta["bias_rad_s"]) / ARCSEC, [2.0, 0.0, -1.0])
+    np.testing.assert_allclose(np.array(b.meta["bias_rad_s"]) / RAD_PER_ARCSEC, [2.0, 0.0, -1.0])
     assert segment_table(b)[1]["max_rate_deg_s"] == pytest.approx(4.5, abs=1e-9)
     assert "gyro.bias_arcsec_s" in b.meta["scenario"]
     # The effective text reproduces the run.
@@ -149,7 +148,7 @@ def test_outages_and_rate_limit_invalidate(agile: Telemetry) -> None:
     assert agile.star_heads[1].valid[h0].all() and agile.star.valid[h0].all()
     # Above the 2 °/s rate limit no head is valid; invalid rows carry the identity (no measurement).
     k = np.searchsorted(agile.truth.t, t)
-    fast = np.linalg.norm(agile.truth.omega[k], axis=1) > 2.0 * DEG
+    fast = np.linalg.norm(agile.truth.omega[k], axis=1) > 2.0 * RAD_PER_DEG
     assert fast.any() and not agile.star.valid[fast].any()
     np.testing.assert_array_equal(
         agile.star.q[~agile.star.valid], [[1.0, 0.0, 0.0, 0.0]] * int((~agile.star.valid).sum())

@@ -14,6 +14,7 @@ from astrosins import attitude as att
 from astrosins.sins import SinsConfig, run_sins, run_sins_with_counters
 from astrosins.sins import savgol_coeffs as core_coeffs
 from astrosins.telemetry import GyroData, SensorNoise, StarData
+from astrosins.units import RAD_PER_ARCSEC, RAD_PER_DEG
 
 # Both compute the same least-squares coefficients in double precision (scipy by lstsq on the raw
 # Vandermonde matrix, the core by Gram–Schmidt QR on abscissae scaled to [−1, 1]): agreement to a
@@ -87,8 +88,8 @@ def test_pure_inertial_constant_rate_is_exact_on_the_tp_grid() -> None:
 def test_attitude_and_bias_from_star_data_with_noise() -> None:
     rng = np.random.default_rng(7)
     tq, n = 1 / 32, 32 * 60
-    arcsec = math.pi / 180 / 3600
-    w = np.array([0.2, -0.1, 0.15]) * math.pi / 180  # 0.27 °/s
+    arcsec = RAD_PER_ARCSEC
+    w = np.array([0.2, -0.1, 0.15]) * RAD_PER_DEG  # 0.27 °/s
     b = np.array([1.0, -0.8, 0.3]) * arcsec
     t = np.arange(1, n + 1) * tq
     d = np.tile((w - b) * tq, (n, 1)) + rng.normal(0, 0.013 * arcsec, (n, 3))

@@ -14,7 +14,8 @@ from scipy.stats import chi2
 from astrosins import attitude as att
 from astrosins import baselines as bl
 from astrosins.telemetry import SensorNoise
-from ut_baselines_support import ARCSEC, constant_rate_pass
+from astrosins.units import RAD_PER_ARCSEC
+from ut_baselines_support import constant_rate_pass
 
 RUNS = 24
 DURATION_S = 240.0
@@ -48,7 +49,9 @@ def _run(seed: int, gyro_noise: float, star_noise: float, omega: tuple, bias: tu
         gyro_noise_arcsec=gyro_noise,
         star_noise_arcsec=star_noise,
     )
-    noise = SensorNoise(gyro_noise * ARCSEC / math.sqrt(tel.meta["tq_s"]), 1e-4 * ARCSEC, star_noise * ARCSEC)
+    noise = SensorNoise(
+        gyro_noise * RAD_PER_ARCSEC / math.sqrt(tel.meta["tq_s"]), 1e-4 * RAD_PER_ARCSEC, star_noise * RAD_PER_ARCSEC
+    )
     # Every gyro sample (Tp = Tq): the statistics need the rows between updates too.
     res = bl.run_mekf_detailed(tel.gyro, tel.star, noise=noise, output_period_s=tel.gyro.tq_s)
     return tel, noise, res
@@ -100,8 +103,9 @@ def test_mekf_consistency_and_bound(name: str, gyro_noise: float, star_noise: fl
     print(
         f"{name}: NEES6/6 {np.mean(a_nees6) / 6:.3f}, NEES3/3 {np.mean(a_nees3) / 3:.3f}, "
         f"NIS/3 {np.mean(a_nis) / 3:.3f}, "
-        f"in band {frac}; post RMS {rms_post / ARCSEC:.4f}″ vs bound {bound['attitude_post_rad'] / ARCSEC:.4f}″, "
-        f"all-rows RMS {rms_all / ARCSEC:.4f}″ vs {bound['attitude_mean_rad'] / ARCSEC:.4f}″"
+        f"in band {frac}; post RMS {rms_post / RAD_PER_ARCSEC:.4f}″ "
+        f"vs bound {bound['attitude_post_rad'] / RAD_PER_ARCSEC:.4f}″, "
+        f"all-rows RMS {rms_all / RAD_PER_ARCSEC:.4f}″ vs {bound['attitude_mean_rad'] / RAD_PER_ARCSEC:.4f}″"
     )
     for label in frac:
         assert frac[label] >= IN_BAND_MIN, f"{name}: {label} in 95 % band {frac[label]:.3f}"

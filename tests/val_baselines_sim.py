@@ -5,7 +5,6 @@ paper's scenario for the smoother's gain and the per-head noise model."""
 
 from __future__ import annotations
 
-import math
 import re
 
 import numpy as np
@@ -17,8 +16,8 @@ from astrosins import baselines as bl
 from astrosins import metrics
 from astrosins.config import calibration_from_telemetry, noise_from_telemetry
 from astrosins.simulate import scenario_text, simulate
+from astrosins.units import RAD_PER_ARCSEC
 
-ARCSEC = math.pi / 180.0 / 3600.0
 RUNS = 20
 STEADY_FROM_S = 20.0
 # The brief: MEKF attitude RMS within 10 % of the analytic bound.
@@ -79,7 +78,9 @@ def test_mekf_on_the_simulator_is_consistent_and_meets_the_bound(rate: tuple, gy
         assert frac >= IN_BAND_MIN, f"{label}: {frac:.3f} of the instants in the 95 % band"
     bound = bl.bound_for(noise, 0.25)["attitude_post_rad"]
     rms = float(np.sqrt(np.mean(np.concatenate(e_post) ** 2)))
-    assert rms == pytest.approx(bound, rel=BOUND_REL_TOL), f"{rms / ARCSEC:.4f}″ vs {bound / ARCSEC:.4f}″"
+    assert rms == pytest.approx(bound, rel=BOUND_REL_TOL), (
+        f"{rms / RAD_PER_ARCSEC:.4f}″ vs {bound / RAD_PER_ARCSEC:.4f}″"
+    )
 
 
 def test_smoother_and_per_head_noise_on_the_paper_scenario() -> None:

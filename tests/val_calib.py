@@ -8,15 +8,13 @@ docs/accuracy-calibration.md (scripts/accuracy_calibration.py).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from astrosins import calibrate as cm
 from astrosins.simulate import simulate
+from astrosins.units import RAD_PER_ARCSEC
 
-ARCSEC = math.pi / 180 / 3600
 # The goal on the paper's scenario.
 GOAL_M = 5e-6
 GOAL_DELTA_ARCSEC = 1.0
@@ -44,7 +42,7 @@ def _noise_free_overrides() -> dict[str, object]:
 
 def _errors(tel, est):
     dm = float(est["scale_error"]) - float(tel.meta["scale_error"])
-    dd = (np.asarray(est["misalignment_rad"]) - np.asarray(tel.meta["misalignment_rad"])) / ARCSEC
+    dd = (np.asarray(est["misalignment_rad"]) - np.asarray(tel.meta["misalignment_rad"])) / RAD_PER_ARCSEC
     return dm, dd
 
 
@@ -61,7 +59,7 @@ def test_goal_on_the_paper_scenario_every_seed():
         j = rep["joint"]
         dm, dd = _errors(tel, j)
         assert abs(dm) <= CONSISTENCY_SIGMAS * j["scale_error_sigma_corr"]
-        assert np.all(np.abs(dd) <= CONSISTENCY_SIGMAS * np.asarray(j["misalignment_sigma_corr_rad"]) / ARCSEC)
+        assert np.all(np.abs(dd) <= CONSISTENCY_SIGMAS * np.asarray(j["misalignment_sigma_corr_rad"]) / RAD_PER_ARCSEC)
 
 
 def test_noise_free_paper_scenario_has_no_systematic_error():
@@ -71,7 +69,7 @@ def test_noise_free_paper_scenario_has_no_systematic_error():
         dm, dd = _errors(tel, rep[method])
         assert abs(dm) < NOISE_FREE_M_TOL, f"{method}: {dm}"
         assert np.max(np.abs(dd)) < NOISE_FREE_DELTA_TOL_ARCSEC, f"{method}: {dd}"
-        db = (np.asarray(rep[method]["bias_rad_s"]) - np.asarray(tel.meta["bias_rad_s"])) / ARCSEC
+        db = (np.asarray(rep[method]["bias_rad_s"]) - np.asarray(tel.meta["bias_rad_s"])) / RAD_PER_ARCSEC
         assert np.max(np.abs(db)) < 1e-4, f"{method}: bias error {db} arcsec/s"
 
 
@@ -88,10 +86,10 @@ def test_another_parameter_set():
             cal = cm.calibrate(tel.gyro, tel.star, method=method)
             dm, dd = _errors(tel, {"scale_error": cal.scale_error, "misalignment_rad": cal.misalignment_rad})
             assert abs(dm) <= GOAL_M, f"seed {seed} {method}: {dm * 1e6:.2f} ppm"
-            sig = np.asarray(cal.stats["misalignment_sigma_corr_rad"]) / ARCSEC
+            sig = np.asarray(cal.stats["misalignment_sigma_corr_rad"]) / RAD_PER_ARCSEC
             assert np.all(np.abs(dd) <= CONSISTENCY_SIGMAS * sig), f"seed {seed} {method}: {dd} vs σ {sig}"
         # The bias comes out too (the paper's estimate, from the routes, alternated with m and Δ).
-        b = np.asarray(cal.stats["paper"]["bias_rad_s"]) / ARCSEC
+        b = np.asarray(cal.stats["paper"]["bias_rad_s"]) / RAD_PER_ARCSEC
         assert np.allclose(b, [-2.0, 1.5, 0.5], atol=0.05)  # ″/s: ≈0.01″/s noise, 5σ
 
 
@@ -103,4 +101,6 @@ def test_agile_scenario_is_consistent_with_its_uncertainty():
         cal = cm.calibrate(tel.gyro, tel.star)
         dm, dd = _errors(tel, {"scale_error": cal.scale_error, "misalignment_rad": cal.misalignment_rad})
         assert abs(dm) <= CONSISTENCY_SIGMAS * cal.stats["scale_error_sigma_corr"]
-        assert np.all(np.abs(dd) <= CONSISTENCY_SIGMAS * np.asarray(cal.stats["misalignment_sigma_corr_rad"]) / ARCSEC)
+        assert np.all(
+            np.abs(dd) <= CONSISTENCY_SIGMAS * np.asarray(cal.stats["misalignment_sigma_corr_rad"]) / RAD_PER_ARCSEC
+        )

@@ -21,6 +21,7 @@ from astrosins import baselines, estimate, io, metrics, simulate
 from astrosins.cli import app
 from astrosins.config import EstimatorConfig, calibration_from_telemetry, noise_from_telemetry
 from astrosins.telemetry import StarData, Telemetry
+from astrosins.units import RAD_PER_ARCSEC
 
 SEEDS = (4, 17, 29)
 #: Star-time offsets [s]: within Tq/2 (3 ms), about Tq/3 (10 ms, Tq = 31.25 ms), and negative (−12 ms).
@@ -104,7 +105,7 @@ def test_retimed_quaternions_match_truth_at_gyro_instants() -> None:
     out = estimate.retime_star(tel.gyro, star, calibration_from_telemetry(tel))
     idx = np.searchsorted(tel.star.t, out.t)
     assert np.allclose(tel.star.t[idx], out.t, atol=estimate.ON_CLOCK_TOL_S)
-    err = np.linalg.norm(att.attitude_error(tel.star.q[idx], out.q), axis=1) / baselines.RAD_PER_ARCSEC
+    err = np.linalg.norm(att.attitude_error(tel.star.q[idx], out.q), axis=1) / RAD_PER_ARCSEC
     route = metrics.segment_mask(out.t, tel.segments, "route")
     assert route.sum() > 0.5 * len(out.t)
     assert float(np.sqrt(np.mean(err[route] ** 2))) < ROUTE_RETIME_RMS_TOL_ARCSEC

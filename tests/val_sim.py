@@ -12,8 +12,8 @@ import pytest
 from astrosins import attitude
 from astrosins.simulate import simulate
 from astrosins.telemetry import Telemetry
+from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD
 
-ARCSEC_PER_RAD = 180.0 * 3600.0 / np.pi
 SEEDS = (1, 2, 3, 4, 5)  # 5 × 961 star samples, 5 × 7680 × 3 gyro noise samples
 # Tolerance on a sample standard deviation: 4σ of its estimator, σ_s ≈ σ/√(2N) (normal data):
 # a false failure has probability ≈ 6e-5 per check.
@@ -107,7 +107,7 @@ def test_rate_degradation_and_outliers_on_the_agile_heads() -> None:
     tel = simulate("agile", overrides={"star.head[0].outlier_probability": 0.0})
     assert tel.truth is not None
     k = np.searchsorted(tel.truth.t, tel.star.t)
-    rate = np.linalg.norm(tel.truth.omega[k], axis=1) * 180.0 / np.pi
+    rate = np.linalg.norm(tel.truth.omega[k], axis=1) * DEG_PER_RAD
     h = tel.star_heads[1]  # no outliers on this head
     e = attitude.attitude_error(tel.truth.q[k], h.q) * ARCSEC_PER_RAD
     mount = np.asarray(tel.meta["heads"][1]["mount_quaternion"])[None, :]

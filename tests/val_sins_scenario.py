@@ -21,6 +21,7 @@ simulate_mod = pytest.importorskip("astrosins.simulate")
 from astrosins.config import calibration_from_telemetry, noise_from_telemetry  # noqa: E402
 from astrosins.sins import SinsConfig, run_sins  # noqa: E402
 from astrosins.telemetry import Telemetry  # noqa: E402
+from astrosins.units import ARCSEC_PER_RAD  # noqa: E402
 
 SEEDS = (1, 2, 3, 4, 5)
 SETS = {
@@ -58,7 +59,7 @@ def _att_bound_arcsec(tel: Telemetry) -> float:
     sig = metrics.rms(e[route])
     arw = noise_from_telemetry(tel).arw_rad_rt_s
     to = float(tel.meta["to_s"])
-    return math.sqrt(float(np.sum(arw * sig * math.sqrt(to)))) * metrics.ARCSEC
+    return math.sqrt(float(np.sum(arw * sig * math.sqrt(to)))) * ARCSEC_PER_RAD
 
 
 def _run(tel: Telemetry):  # type: ignore[no-untyped-def]
@@ -86,7 +87,7 @@ def test_bias_and_attitude_on_five_seeds(name: str) -> None:
         assert s["att_rms_route_arcsec"] <= ATT_BOUND_FACTOR * bound, f"{msg}; bound {bound:.3f}″"
         # The SG filter must beat the raw gyro rate noise (σ per increment / Tq, norm of 3 axes).
         tq = float(tel.meta["tq_s"])
-        raw_rate = math.sqrt(3.0) * float(tel.meta["gyro_noise_rad"]) / tq * metrics.ARCSEC
+        raw_rate = math.sqrt(3.0) * float(tel.meta["gyro_noise_rad"]) / tq * ARCSEC_PER_RAD
         assert s["rate_rms_route_arcsec_s"] < raw_rate, msg
 
 
@@ -128,6 +129,6 @@ def test_realtime_mode_has_the_smoothed_attitude_and_a_usable_rate(scenario: str
     assert r["att_rms_maneuver_arcsec"] <= 1.05 * s["att_rms_maneuver_arcsec"], (r, s)
     # The causal rate is at most ~1.5× the raw gyro rate noise (σ per increment/Tq, norm), and
     # the zero-phase smoothed one is better than it.
-    raw_rate = math.sqrt(3.0) * float(tel.meta["gyro_noise_rad"]) / float(tel.meta["tq_s"]) * metrics.ARCSEC
+    raw_rate = math.sqrt(3.0) * float(tel.meta["gyro_noise_rad"]) / float(tel.meta["tq_s"]) * ARCSEC_PER_RAD
     assert r["rate_rms_route_arcsec_s"] < 1.5 * raw_rate and r["rate_rms_maneuver_arcsec_s"] < 1.5 * raw_rate, r
     assert s["rate_rms_route_arcsec_s"] < r["rate_rms_route_arcsec_s"]

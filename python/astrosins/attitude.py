@@ -3,7 +3,7 @@
 Quaternions are ``(N, 4)`` arrays, **scalar first, Hamilton product**; the quaternion of the body
 B relative to the inertial frame I maps body components to inertial ones, ``v_I = Λ ∘ v_B ∘ Λ̃``.
 Vectors are ``(N, 3)``. A single quaternion or vector (shape ``(4,)`` / ``(3,)``) is accepted and
-returned with the same rank. Angles in rad; :data:`ARCSEC_PER_RAD` converts for reports.
+returned with the same rank. Angles in rad (:mod:`astrosins.units` converts for reports).
 """
 
 from __future__ import annotations
@@ -14,10 +14,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from astrosins import _native
-
-ARCSEC_PER_RAD: float = 180.0 * 3600.0 / np.pi
-"""Arcseconds per radian."""
-RAD_PER_ARCSEC: float = 1.0 / ARCSEC_PER_RAD
 
 Array = NDArray[np.float64]
 

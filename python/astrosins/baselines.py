@@ -30,12 +30,12 @@ from astrosins.telemetry import (
     StarData,
     Telemetry,
 )
+from astrosins.units import ARCSEC_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG
 
-RAD_PER_ARCSEC = math.pi / 180.0 / 3600.0
 #: Chi-square(3) 99.9 % quantile, the default NIS gate (scipy.stats.chi2.ppf(0.999, 3)).
 CHI2_3DOF_999: float = float(_native.CHI2_3DOF_999)
 #: Routes are |ω| ≤ 0.5 °/s (DESIGN.md §5); used to split errors when a pass carries no segment list.
-ROUTE_RATE_MAX_RAD_S = 0.5 * math.pi / 180.0
+ROUTE_RATE_MAX_RAD_S = 0.5 * RAD_PER_DEG
 #: Consecutive gyro rows more than this many Tq apart are a gap (lost increments): refused.
 GYRO_GAP_FACTOR = 1.5
 #: Estimate rows fall on multiples of Tp of the gyro clock: a row is kept when within this of k·Tp.
@@ -196,8 +196,8 @@ def heads_from_meta(meta: dict[str, Any]) -> dict[int, HeadNoise]:
     about-boresight 1σ), keyed by the head index of ``tel.star_heads``."""
     out: dict[int, HeadNoise] = {}
     for i, h in enumerate(meta.get("heads", [])):
-        cross = float(h["cross_boresight_noise_rad"]) / RAD_PER_ARCSEC
-        about = float(h["about_boresight_noise_rad"]) / RAD_PER_ARCSEC
+        cross = float(h["cross_boresight_noise_rad"]) * ARCSEC_PER_RAD
+        about = float(h["about_boresight_noise_rad"]) * ARCSEC_PER_RAD
         out[i] = HeadNoise(tuple(float(x) for x in h["mount_quaternion"]), (cross, cross, about))  # type: ignore[arg-type]
     return out
 
@@ -313,7 +313,7 @@ def run_mekf_detailed(
         coning_correction=config.coning_correction,
         max_consecutive_rejections=config.max_consecutive_rejections,
         max_update_rate_rad_s=(
-            math.inf if config.max_update_rate_deg_s is None else math.radians(config.max_update_rate_deg_s)
+            math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG
         ),
         star_rate_noise_gain_per_deg_s=config.star_rate_noise_gain_per_deg_s,
         q0=q0,
@@ -524,7 +524,7 @@ def route_bound_arcsec(noise: SensorNoise, to_s: float, tp_s: float | None = Non
     post-update σ; rows in between (Tp < To) the interval RMS."""
     f = bound_for(noise, to_s)
     at_updates = tp_s is None or abs(tp_s - to_s) < 1e-9
-    return math.sqrt(3.0) * f["attitude_post_rad" if at_updates else "attitude_mean_rad"] / RAD_PER_ARCSEC
+    return math.sqrt(3.0) * f["attitude_post_rad" if at_updates else "attitude_mean_rad"] * ARCSEC_PER_RAD
 
 
 def load_for_compare(gyro: Any, star: Any, truth: Any = None) -> Telemetry:
@@ -576,4 +576,4 @@ def _fmt(x: float) -> str:
 
 def attitude_errors_arcsec(est: EstimateData, q_true: F64) -> F64:
     """Rotation vectors of Λ̃_true ∘ Λ̂ [arcsec] row by row (the same instants)."""
-    return att.attitude_error(q_true, est.q) * (1.0 / RAD_PER_ARCSEC)
+    return att.attitude_error(q_true, est.q) * (1.0 * ARCSEC_PER_RAD)

@@ -36,12 +36,11 @@ import numpy as np
 
 from astrosins import _native, attitude
 from astrosins.telemetry import Calibration, GyroData, StarData
+from astrosins.units import ARCSEC_PER_RAD, RAD_PER_DEG
 
 # "rigid" (the default) is the joint least squares of (m, Δ, b) of eq. (1); "joint" the linear least
 # squares of M = (1 − m)S^Δ and c = −M b; "paper" the modulus ratio and QUEST of §8.
 METHODS = ("rigid", "joint", "paper")
-ARCSEC_PER_RAD = 180.0 * 3600.0 / math.pi
-RAD_PER_DEG = math.pi / 180.0
 FORMAT = "astrosins-calibration/1"
 # |m| beyond 0.5 is not a scale error but a broken file (the gyro would read half or double).
 MAX_ABS_SCALE_ERROR = 0.5

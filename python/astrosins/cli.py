@@ -259,6 +259,7 @@ def calibrate(
 
     from astrosins import calibrate as cal_mod
     from astrosins import io
+    from astrosins.units import DEG_PER_RAD
 
     with _user_errors("calibrate"):
         io.check_output_file(out, inputs=(gyro, star))
@@ -277,7 +278,7 @@ def calibrate(
         table.add_row(*(escape(c) for c in row))
     Console().print(table)
     obs = result.stats["observability"]
-    spread = ", ".join(f"{x / cal_mod.RAD_PER_DEG:.3f}" for x in obs["all_spread_rad_s"])
+    spread = ", ".join(f"{x * DEG_PER_RAD:.3f}" for x in obs["all_spread_rad_s"])
     console.print(f"rate spread per principal direction: {spread} °/s; 1σ from the window-correlated LS covariance")
     console.print(f"wrote {out}")
 

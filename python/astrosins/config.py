@@ -25,8 +25,8 @@ from typing import Any
 import tomllib
 
 from astrosins.telemetry import Calibration, SensorNoise, Telemetry
+from astrosins.units import RAD_PER_ARCSEC
 
-RAD_PER_ARCSEC = math.pi / 180.0 / 3600.0
 TABLES = ("sensors", "sins", "mekf")
 SENSOR_KEYS = ("arw_arcsec_rt_s", "noise_arcsec_per_increment", "tq_s", "rrw_arcsec_s_rt_s", "star_noise_arcsec")
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from astrosins import io, metrics
 from astrosins.telemetry import Calibration, EstimateData, Telemetry
+from astrosins.units import ARCSEC_PER_RAD
 
 # The paper's section 9 figures (Somov, Butyrin & Somov): what the demo is measured against.
 PAPER = {
@@ -91,7 +92,7 @@ def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResu
     d_true = np.asarray(tel.meta["misalignment_rad"], dtype=np.float64)
     calib_errors = {
         "scale_error_pct": 100.0 * abs(cal.scale_error - m_true),
-        "misalignment_arcsec": float(np.linalg.norm(np.asarray(cal.misalignment_rad) - d_true) * metrics.ARCSEC),
+        "misalignment_arcsec": float(np.linalg.norm(np.asarray(cal.misalignment_rad) - d_true) * ARCSEC_PER_RAD),
     }
 
     say("SINS, MEKF (plain and rate-gated) and RTS smoother with the calibration applied")

@@ -12,8 +12,8 @@ import numpy as np
 
 from astrosins import attitude as att
 from astrosins.telemetry import F64, EstimateData, Segment, Telemetry, TruthData
+from astrosins.units import ARCSEC_PER_RAD
 
-ARCSEC = att.ARCSEC_PER_RAD
 # Time tags of two streams on one clock agree to float rounding of t = k·Tq (≪ 1 µs).
 TIME_MATCH_TOL_S = 1e-6
 
@@ -46,13 +46,13 @@ def errors(est: EstimateData, truth: TruthData, bias_true_rad_s: F64 | None = No
     ie, it = match_times(est.t, truth.t)
     if len(ie) == 0:
         raise ValueError("estimate and truth share no time tag: are they on the same clock?")
-    e_att = att.attitude_error(truth.q[it], est.q[ie]) * ARCSEC
-    e_rate = (est.omega[ie] - truth.omega[it]) * ARCSEC
+    e_att = att.attitude_error(truth.q[it], est.q[ie]) * ARCSEC_PER_RAD
+    e_rate = (est.omega[ie] - truth.omega[it]) * ARCSEC_PER_RAD
     e_bias = None
     if bias_true_rad_s is not None:
         b = np.asarray(bias_true_rad_s, dtype=np.float64)
         b = np.broadcast_to(b, est.bias.shape)[ie] if b.ndim == 1 else b[ie]
-        e_bias = (est.bias[ie] - b) * ARCSEC
+        e_bias = (est.bias[ie] - b) * ARCSEC_PER_RAD
     return Errors(est.t[ie], e_att, e_rate, e_bias)
 
 
@@ -119,7 +119,7 @@ def summary(est: EstimateData, tel: Telemetry, bias_from_s: float = 60.0) -> dic
         "rate_rms_maneuver_arcsec_s": rms_norm(err.rate_arcsec_s[man]),
     }
     if err.bias_arcsec_s is not None:
-        b_arcsec = np.asarray(tel.meta["bias_rad_s"], dtype=np.float64) * ARCSEC  # |b(0)| sets the scale
+        b_arcsec = np.asarray(tel.meta["bias_rad_s"], dtype=np.float64) * ARCSEC_PER_RAD  # |b(0)| sets the scale
         after = err.t >= bias_from_s
         out["bias_settle_5pct_s"] = bias_settling_time(err.t, err.bias_arcsec_s, b_arcsec, 0.05)
         out["bias_rms_rel_pct"] = 100.0 * rms_norm(err.bias_arcsec_s[after]) / float(np.linalg.norm(b_arcsec))

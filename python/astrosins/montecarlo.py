@@ -67,6 +67,7 @@ def run_one(spec: CampaignSpec, seed: int) -> dict[str, float]:
     from astrosins.estimate import run
     from astrosins.simulate import simulate
     from astrosins.telemetry import Calibration
+    from astrosins.units import ARCSEC_PER_RAD
 
     tel = simulate(spec.scenario_text, seed=seed, overrides=spec.overrides or None)
     row: dict[str, float] = {"seed": float(seed)}
@@ -76,7 +77,7 @@ def run_one(spec: CampaignSpec, seed: int) -> dict[str, float]:
     elif spec.calibration == "estimated":
         cal = calibrate(tel.gyro, tel.star)
         row["calib.scale_error_ppm"] = 1e6 * (cal.scale_error - float(tel.meta["scale_error"]))
-        d = (np.asarray(cal.misalignment_rad) - np.asarray(tel.meta["misalignment_rad"])) * metrics.ARCSEC
+        d = (np.asarray(cal.misalignment_rad) - np.asarray(tel.meta["misalignment_rad"])) * ARCSEC_PER_RAD
         row["calib.misalignment_err_arcsec"] = float(np.linalg.norm(d))
     config = EstimatorConfig(noise=noise_from_telemetry(tel))
     for method in spec.methods:

@@ -18,8 +18,8 @@ from matplotlib.figure import Figure
 from astrosins import metrics
 from astrosins.io import atomic_path
 from astrosins.telemetry import EstimateData, Segment, Telemetry
+from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD
 
-DEG = 180.0 / np.pi
 AXES = ("x", "y", "z")
 COLORS = {"sins": "tab:blue", "mekf": "tab:red", "smoother": "tab:green", "truth": "black"}
 STYLE: Any = {"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9}
@@ -51,8 +51,8 @@ def fig_rates(tel: Telemetry) -> Figure:
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(8, 3.2))
         for j, a in enumerate(AXES):
-            ax.plot(tel.truth.t, tel.truth.omega[:, j] * DEG, lw=1, label=f"ω{a}")
-        ax.plot(tel.truth.t, np.linalg.norm(tel.truth.omega, axis=1) * DEG, "k--", lw=0.8, label="|ω|")
+            ax.plot(tel.truth.t, tel.truth.omega[:, j] * DEG_PER_RAD, lw=1, label=f"ω{a}")
+        ax.plot(tel.truth.t, np.linalg.norm(tel.truth.omega, axis=1) * DEG_PER_RAD, "k--", lw=0.8, label="|ω|")
         _shade(ax, tel.segments)
         for s in tel.segments:
             ax.annotate(s.name, ((s.t0 + s.t1) / 2, ax.get_ylim()[1]), ha="center", va="top", fontsize=8)
@@ -78,7 +78,7 @@ def _series_figure(
                 ax.plot(e.t, series[:, j], lw=0.7, color=COLORS.get(est.method), label=_label(est))
                 if what == "attitude" and est.sigma is not None:
                     ie, _ = metrics.match_times(est.t, e.t)
-                    s3 = 3 * est.sigma[ie, j] * metrics.ARCSEC
+                    s3 = 3 * est.sigma[ie, j] * ARCSEC_PER_RAD
                     ax.plot(est.t[ie], s3, ":", lw=0.6, color=COLORS.get(est.method))
                     ax.plot(est.t[ie], -s3, ":", lw=0.6, color=COLORS.get(est.method))
         for j, ax in enumerate(axs):
@@ -96,13 +96,13 @@ def _series_figure(
 
 def fig_bias(ests: Sequence[EstimateData], tel: Telemetry) -> Figure:
     """Paper Fig. 7: bias estimates against the true b^g (″/s)."""
-    b_true = np.asarray(tel.meta["bias_rad_s"], dtype=np.float64) * metrics.ARCSEC
-    b_series = metrics.true_bias_at(tel, tel.gyro.t) * metrics.ARCSEC
+    b_true = np.asarray(tel.meta["bias_rad_s"], dtype=np.float64) * ARCSEC_PER_RAD
+    b_series = metrics.true_bias_at(tel, tel.gyro.t) * ARCSEC_PER_RAD
     with plt.rc_context(STYLE):
         fig, axs = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)
         for est in ests:
             for j, ax in enumerate(axs):
-                ax.plot(est.t, est.bias[:, j] * metrics.ARCSEC, lw=0.8, color=COLORS.get(est.method), label=_label(est))
+                ax.plot(est.t, est.bias[:, j] * ARCSEC_PER_RAD, lw=0.8, color=COLORS.get(est.method), label=_label(est))
         for j, ax in enumerate(axs):
             ax.plot(tel.gyro.t, b_series[:, j], color="k", ls="--", lw=0.8, label="truth" if j == 0 else None)
             span = max(0.3 * float(np.linalg.norm(b_true)), 0.05)

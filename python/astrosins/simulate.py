@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike
 
 from astrosins import _native, io
 from astrosins.telemetry import GyroData, Segment, StarData, Telemetry, TruthData
+from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD
 
 __all__ = [
     "EMBEDDED_SCENARIOS",
@@ -54,7 +55,6 @@ __all__ = [
 EMBEDDED_SCENARIOS = ("paper", "agile")
 
 ScenarioLike = str | os.PathLike[str] | None
-DEG_PER_RAD = 180.0 / math.pi
 
 
 class ScenarioError(ValueError):
@@ -243,7 +243,7 @@ def _meta_json(tel: Telemetry) -> dict[str, Any]:
     # Recorded (flight) telemetry has no simulated bias or misalignment: those keys are then left out.
     for src, dst in (("bias_rad_s", "bias_arcsec_s"), ("misalignment_rad", "misalignment_arcsec")):
         if src in tel.meta:
-            m[dst] = [x * 206264.80624709636 for x in tel.meta[src]]
+            m[dst] = [x * ARCSEC_PER_RAD for x in tel.meta[src]]
     m["segments"] = [{"name": s.name, "kind": s.kind, "t0_s": s.t0, "t1_s": s.t1} for s in tel.segments]
     return m
 

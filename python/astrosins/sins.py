@@ -10,7 +10,6 @@ point :func:`run_sins`. See ``docs/sins.md`` for the algorithm, latency, continu
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -22,13 +21,12 @@ from numpy.typing import ArrayLike
 
 from astrosins import _native
 from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
+from astrosins.units import RAD_PER_ARCSEC, RAD_PER_DEG
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
-
-ARCSEC = math.pi / 180.0 / 3600.0
 
 
 @dataclass(frozen=True)
@@ -152,14 +150,14 @@ def _native_kwargs(
         "gains": cfg.gains,
         "g1": cfg.g1,
         "g2_per_s": cfg.g2_per_s,
-        "rate_threshold_rad_s": math.radians(cfg.rate_threshold_deg_s),
+        "rate_threshold_rad_s": cfg.rate_threshold_deg_s * RAD_PER_DEG,
         "gap_reset_s": cfg.gap_reset_s,
         "forecast_window_s": cfg.forecast_window_s,
         "forecast_z": cfg.forecast_z,
         "gate_sigma": cfg.gate_sigma,
-        "initial_bias_rad_s": [float(x) * ARCSEC for x in cfg.initial_bias_arcsec_s],
-        "initial_bias_sigma_rad_s": cfg.initial_bias_sigma_arcsec_s * ARCSEC,
-        "initial_attitude_sigma_rad": cfg.initial_attitude_sigma_arcsec * ARCSEC,
+        "initial_bias_rad_s": [float(x) * RAD_PER_ARCSEC for x in cfg.initial_bias_arcsec_s],
+        "initial_bias_sigma_rad_s": cfg.initial_bias_sigma_arcsec_s * RAD_PER_ARCSEC,
+        "initial_attitude_sigma_rad": cfg.initial_attitude_sigma_arcsec * RAD_PER_ARCSEC,
         "initial_quaternion": None if q0 is None else [float(x) for x in q0],
         "scale_error": float(cal.scale_error),
         "misalignment_rad": [float(x) for x in cal.misalignment_rad],

@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from astrosins.units import RAD_PER_ARCSEC
+
 F64 = NDArray[np.float64]
 
 
@@ -135,5 +137,5 @@ class SensorNoise:
     def paper_default() -> SensorNoise:
         """The reference scenario: 0.013″ per 1/32 s increment (DESIGN §7), 0.33″ AS noise, a slow
         bias drift allowance of 1e-4 ″/s/√s."""
-        arcsec = np.pi / 180.0 / 3600.0
+        arcsec = RAD_PER_ARCSEC
         return SensorNoise(0.013 * arcsec * np.sqrt(32.0), 1e-4 * arcsec, 0.33 * arcsec)
