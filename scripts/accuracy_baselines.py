@@ -23,6 +23,7 @@ sys.path.insert(0, str(ROOT / "tests"))  # the analytic constant-rate pass of th
 
 from astrosins import attitude as att  # noqa: E402
 from astrosins import baselines as bl  # noqa: E402
+from astrosins import compare  # noqa: E402
 from astrosins.telemetry import SensorNoise  # noqa: E402
 from astrosins.units import RAD_PER_ARCSEC  # noqa: E402
 from ut_baselines_support import constant_rate_pass  # noqa: E402
@@ -151,13 +152,13 @@ def scenario_table(seeds: list[int]) -> list[str]:
         from astrosins.simulate import simulate  # type: ignore[import-not-found,unused-ignore]
     except ImportError:
         return ["The simulator (`astrosins.simulate`) is not installed in this build: section skipped."]
-    keys = list(bl.COMPARE_COLUMNS)
+    keys = list(compare.COMPARE_COLUMNS)
     acc: dict[str, list[list[float]]] = {}
     for seed in seeds:
         tel = simulate(None, seed=seed)
         conf = EstimatorConfig(noise=noise_from_telemetry(tel))
         cal = calibration_from_telemetry(tel)
-        for row in bl.compare(tel, config=conf, calibration=cal):
+        for row in compare.compare(tel, config=conf, calibration=cal):
             acc.setdefault(row["method"], []).append([row[k] for k in keys])
     lines = [
         f"The paper's scenario (`astrosins.simulate.simulate(None, seed=s)`, seeds {seeds[0]}…{seeds[-1]}), "
@@ -173,7 +174,7 @@ def scenario_table(seeds: list[int]) -> list[str]:
     for i, k in enumerate(keys):
         cols = [np.asarray([r[i] for r in rows]) for rows in acc.values()]
         vals = [f"{np.mean(c[np.isfinite(c)]):.4g}" if np.isfinite(c).any() else "—" for c in cols]
-        lines.append(f"| {bl.COMPARE_COLUMNS[k]} | " + " | ".join(vals) + " |")
+        lines.append(f"| {compare.COMPARE_COLUMNS[k]} | " + " | ".join(vals) + " |")
     return lines
 
 

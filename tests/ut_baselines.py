@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from astrosins import attitude as att
 from astrosins import baselines as bl
-from astrosins import io
+from astrosins import compare, io
 from astrosins.cli import app
 from astrosins.telemetry import Calibration, SensorNoise, StarData
 from astrosins.units import RAD_PER_ARCSEC
@@ -169,7 +169,7 @@ def test_compare_rows_for_every_available_method() -> None:
     tel = constant_rate_pass(16, duration_s=90.0)
     from astrosins.config import EstimatorConfig
 
-    rows = bl.compare(tel, config=EstimatorConfig(noise=_noise(tel)), methods=["mekf", "smoother"])
+    rows = compare.compare(tel, config=EstimatorConfig(noise=_noise(tel)), methods=["mekf", "smoother"])
     assert [r["method"] for r in rows] == ["mekf", "smoother", "bound"]
     bound = rows.pop()
     # The filter sits at the optimum (its start-up transient inflates the whole-pass RMS a little).
@@ -179,7 +179,6 @@ def test_compare_rows_for_every_available_method() -> None:
         assert math.isnan(r["att_rms_maneuver_arcsec"])  # no maneuver on this pass
         assert r["bias_rms_rel_pct"] < 5.0
     assert rows[1]["att_rms_route_arcsec"] < rows[0]["att_rms_route_arcsec"]
-    assert "mekf" in bl.available_methods() and "smoother" in bl.available_methods()
 
 
 def test_cli_estimate_and_compare(tmp_path: Path) -> None:
@@ -225,7 +224,7 @@ def test_cli_compare_on_a_simulated_directory(tmp_path: Path) -> None:
     tel = simulate(None, seed=3)
     write_telemetry(tel, tmp_path / "tel")
     d = tmp_path / "tel"
-    loaded = bl.load_for_compare(d / "gyro.csv", d / "star.csv", d / "truth.csv")
+    loaded = compare.load_for_compare(d / "gyro.csv", d / "star.csv", d / "truth.csv")
     assert [s.name for s in loaded.segments] == [s.name for s in tel.segments]
     assert "bias_rad_s" in loaded.meta
     r = CliRunner().invoke(

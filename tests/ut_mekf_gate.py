@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from astrosins import baselines as bl
-from astrosins import sins
+from astrosins import compare, sins
 from astrosins.config import EstimatorConfig, calibration_from_telemetry, noise_from_telemetry
 from astrosins.estimate import METHODS, run
 from astrosins.simulate import simulate
@@ -65,7 +65,7 @@ def test_samples_are_skipped_exactly_on_fast_motion(seed: int) -> None:
 def test_mekf_gated_uses_the_sins_threshold() -> None:
     tel = simulate(None, seed=21)
     noise = noise_from_telemetry(tel)
-    assert "mekf-gated" in METHODS and "mekf-gated" in bl.available_methods()
+    assert "mekf-gated" in METHODS
     est = run("mekf-gated", tel.gyro, tel.star, config=EstimatorConfig(noise=noise))
     ref = bl.run_mekf(
         tel.gyro, tel.star, bl.MekfConfig(max_update_rate_deg_s=sins.SinsConfig().rate_threshold_deg_s), noise=noise
@@ -88,7 +88,7 @@ def test_mekf_gated_uses_the_sins_threshold() -> None:
 def test_compare_includes_the_gated_mekf_by_default() -> None:
     tel = simulate(None, seed=31)
     conf = EstimatorConfig(noise=noise_from_telemetry(tel))
-    rows = bl.compare(tel, config=conf, calibration=calibration_from_telemetry(tel))
+    rows = compare.compare(tel, config=conf, calibration=calibration_from_telemetry(tel))
     names = [r["method"] for r in rows]
     assert names == ["sins", "mekf", "mekf-gated", "smoother", "bound"]
     gated = rows[names.index("mekf-gated")]

@@ -35,7 +35,8 @@ _LAZY = {
 # Submodules reachable as attributes (``astrosins.simulate.simulate()``) without an explicit import.
 # ``simulate``, ``calibrate`` and ``estimate`` are module names, so their functions are not re-exported.
 _SUBMODULES = (
-    "aem baselines calibrate config demo estimate io metrics montecarlo plots report simulate sins telemetry"
+    "aem baselines calibrate compare config demo estimate io metrics montecarlo plots report simulate sins "
+    "telemetry units"
 ).split()
 
 __all__ = ["__version__", "attitude", *_LAZY, *_SUBMODULES]

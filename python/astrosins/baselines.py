@@ -1,6 +1,6 @@
 """Baselines on the same telemetry: the MEKF with gyro-bias states (Lefferts, Markley & Shuster 1982),
-the RTS smoother over it, Farrenkopf's analytic steady-state accuracy, and a side-by-side comparison
-of every estimator that exists (docs/baselines.md).
+the RTS smoother over it and Farrenkopf's analytic steady-state accuracy (docs/baselines.md). The
+side-by-side runs of every estimator are in :mod:`astrosins.compare`.
 
 Conventions (DESIGN.md §2): quaternions scalar first, Hamilton product, B relative to I; the bias
 b̂ [rad/s, body axes] is the estimate of b^g of eq. (1) with its sign, ω ≈ S^Δᵀ ω^g_m/(1 − m) + b̂.
@@ -11,31 +11,25 @@ The numerics are in the Rust core (``correct/mekf.rs``, ``bound.rs``) and ``astr
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
-from astrosins import _native
-from astrosins import attitude as att
+from astrosins import _native, sins
 from astrosins.telemetry import (
     F64,
     Calibration,
     EstimateData,
     GyroData,
-    Segment,
     SensorNoise,
     StarData,
-    Telemetry,
 )
 from astrosins.units import ARCSEC_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG
 
 #: Chi-square(3) 99.9 % quantile, the default NIS gate (scipy.stats.chi2.ppf(0.999, 3)).
 CHI2_3DOF_999: float = float(_native.CHI2_3DOF_999)
-#: Routes are |ω| ≤ 0.5 °/s (DESIGN.md §5); used to split errors when a pass carries no segment list.
-ROUTE_RATE_MAX_RAD_S = 0.5 * RAD_PER_DEG
 #: Consecutive gyro rows more than this many Tq apart are a gap (lost increments): refused.
 GYRO_GAP_FACTOR = 1.5
 #: Estimate rows fall on multiples of Tp of the gyro clock: a row is kept when within this of k·Tp.
@@ -259,8 +253,6 @@ def default_output_period_s(gyro: GyroData, star: StarData | None) -> float:
     """The output period Tp when none is configured: the SINS's (``SinsConfig().tp_s``, which
     defaults to To, the AS period inferred from the star stream), so every estimator writes its rows
     on the same multiples of Tp (DESIGN.md §3)."""
-    from astrosins import sins
-
     tp = sins.SinsConfig().tp_s
     return float(tp) if tp is not None else float(sins.infer_to_s(star, gyro.tq_s))
 
@@ -410,114 +402,6 @@ def bound_for(noise: SensorNoise, to_s: float) -> dict[str, Any]:
     return farrenkopf(noise.star_noise_rad, noise.arw_rad_rt_s, noise.rrw_rad_s_rt_s, to_s)
 
 
-# ---------------------------------------------------------------------------------------------
-# Side-by-side comparison
-# ---------------------------------------------------------------------------------------------
-
-#: Columns of :func:`compare` (besides ``method``), with their headers.
-COMPARE_COLUMNS: dict[str, str] = {
-    "att_rms_route_arcsec": 'att route ["]',
-    "att_rms_maneuver_arcsec": 'att maneuver ["]',
-    "rate_rms_route_arcsec_s": 'rate route ["/s]',
-    "rate_rms_maneuver_arcsec_s": 'rate maneuver ["/s]',
-    "bias_rms_rel_pct": "bias RMS [%] (t ≥ 60 s)",
-    "bias_settle_5pct_s": "bias settle 5 % [s]",
-    "ns_per_sample": "cost [ns/gyro sample]",
-}
-
-
-def segments_from_truth(tel: Telemetry) -> list[Segment]:
-    """Route/maneuver segments of a pass without a segment list: |ω| ≤ 0.5 °/s is a route."""
-    if tel.truth is None or len(tel.truth) == 0:
-        return []
-    t = tel.truth.t
-    fast = np.linalg.norm(tel.truth.omega, axis=1) > ROUTE_RATE_MAX_RAD_S
-    edges = np.nonzero(np.diff(fast.astype(np.int8)))[0] + 1
-    starts = np.concatenate([[0], edges])
-    ends = np.concatenate([edges, [len(t)]])
-    segs = []
-    for n, (a, b) in enumerate(zip(starts, ends, strict=True)):
-        kind = "maneuver" if fast[a] else "route"
-        t1 = float(t[b]) if b < len(t) else float(t[-1])
-        segs.append(Segment(f"{kind[0].upper()}{n + 1}", kind, float(t[a]), t1))
-    return segs
-
-
-def _summary(est: EstimateData, tel: Telemetry) -> dict[str, float]:
-    from astrosins import metrics
-
-    if tel.truth is None:
-        return {}
-    if not tel.segments:
-        tel = Telemetry(tel.gyro, tel.star, tel.truth, tel.star_heads, segments_from_truth(tel), tel.meta)
-    if "bias_rad_s" in tel.meta:
-        return metrics.summary(est, tel)
-    # Flight-like truth without a known bias: attitude and rate errors only.
-    assert tel.truth is not None
-    err = metrics.errors(est, tel.truth)
-    route = metrics.segment_mask(err.t, tel.segments, "route")
-    man = metrics.segment_mask(err.t, tel.segments, "maneuver")
-    return {
-        "att_rms_route_arcsec": metrics.rms_norm(err.attitude_arcsec[route]),
-        "att_rms_maneuver_arcsec": metrics.rms_norm(err.attitude_arcsec[man]),
-        "rate_rms_route_arcsec_s": metrics.rms_norm(err.rate_arcsec_s[route]),
-        "rate_rms_maneuver_arcsec_s": metrics.rms_norm(err.rate_arcsec_s[man]),
-    }
-
-
-def available_methods() -> list[str]:
-    """Every estimator that can run here: the SINS once ``astrosins.sins`` exists, MEKF, the MEKF
-    rate-gated like the SINS (``"mekf-gated"``), smoother."""
-    methods = []
-    try:
-        import astrosins.sins  # type: ignore[import-not-found,unused-ignore]  # noqa: F401
-
-        methods.append("sins")
-    except ImportError:
-        pass
-    return [*methods, "mekf", "mekf-gated", "smoother"]
-
-
-def compare(
-    tel: Telemetry,
-    *,
-    config: Any = None,
-    calibration: Calibration | None = None,
-    methods: Sequence[str] | None = None,
-    bound: bool = True,
-) -> list[dict[str, Any]]:
-    """Runs every estimator that exists (or ``methods``) on the same telemetry; one row per method:
-    ``method``, the :data:`COMPARE_COLUMNS` figures (NaN where the pass has no truth or no known bias)
-    and ``ns_per_sample`` (wall time of the estimator call per gyro sample, best of 3). With ``bound``
-    a last row ``"bound"`` holds Farrenkopf's route attitude figure for the configured sensor noise
-    (a steady-state optimum on routes with the AS on: far below it is a bug, DESIGN §7)."""
-    from astrosins.config import EstimatorConfig
-    from astrosins.estimate import run
-
-    conf = config if config is not None else EstimatorConfig()
-    rows = []
-    for method in methods or available_methods():
-        best = math.inf
-        est = None
-        for _ in range(3):
-            t0 = time.perf_counter()
-            est = run(method, tel.gyro, tel.star, config=conf, calibration=calibration)
-            best = min(best, time.perf_counter() - t0)
-        assert est is not None
-        row: dict[str, Any] = {"method": method}
-        summ = _summary(est, tel)
-        for key in COMPARE_COLUMNS:
-            row[key] = float(summ.get(key, math.nan))
-        row["ns_per_sample"] = 1e9 * best / max(len(tel.gyro), 1)
-        rows.append(row)
-    if bound and len(tel.star) > 1:
-        to_s = float(np.median(np.diff(tel.star.t)))
-        ref = dict.fromkeys(COMPARE_COLUMNS, math.nan)
-        ref["att_rms_route_arcsec"] = route_bound_arcsec(conf.noise, to_s)
-        rows.append({"method": "bound", **ref})
-    return rows
-
-
 def route_bound_arcsec(noise: SensorNoise, to_s: float, tp_s: float | None = None) -> float:
     """The steady-state optimum the route attitude errors compare with: RMS of the error-vector norm
     (√3 × the per-axis σ). Estimate rows at the AS instants (Tp = To, the default) see the
@@ -525,55 +409,3 @@ def route_bound_arcsec(noise: SensorNoise, to_s: float, tp_s: float | None = Non
     f = bound_for(noise, to_s)
     at_updates = tp_s is None or abs(tp_s - to_s) < 1e-9
     return math.sqrt(3.0) * f["attitude_post_rad" if at_updates else "attitude_mean_rad"] * ARCSEC_PER_RAD
-
-
-def load_for_compare(gyro: Any, star: Any, truth: Any = None) -> Telemetry:
-    """Telemetry for :func:`compare` from files. When the gyro file sits in a telemetry directory
-    written by ``astrosins simulate`` (a ``meta.json`` beside it), its segment plan and true
-    parameters (bias, noise) are used too; otherwise segments come from the truth rate."""
-    from pathlib import Path
-
-    from astrosins import io
-
-    tel = Telemetry(io.read_gyro(gyro), io.read_star(star), io.read_truth(truth) if truth is not None else None)
-    if (Path(gyro).parent / "meta.json").exists():
-        from astrosins.simulate import read_telemetry
-
-        d = read_telemetry(Path(gyro).parent)
-        tel.meta, tel.segments = d.meta, d.segments
-    return tel
-
-
-def compare_config(tel: Telemetry) -> Any:
-    """The estimator configuration :func:`compare` uses from the command line: the simulated sensor
-    noise when the pass says what it was (``meta``), else the documented defaults."""
-    from astrosins.config import EstimatorConfig, noise_from_telemetry
-
-    if {"tq_s", "gyro_noise_rad", "star_noise_rad"} <= set(tel.meta):
-        return EstimatorConfig(noise=noise_from_telemetry(tel))
-    return EstimatorConfig()
-
-
-def compare_table(rows: list[dict[str, Any]], title: str = "Estimators on the same telemetry") -> Any:
-    """A rich Table of :func:`compare` rows: one column per estimator (side by side), one row per figure."""
-    from rich.markup import escape
-    from rich.table import Table
-
-    table = Table(title=escape(title))
-    table.add_column("figure")
-    for r in rows:
-        table.add_column(r["method"], justify="right")
-    for key, header in COMPARE_COLUMNS.items():
-        table.add_row(escape(header), *(_fmt(r[key]) for r in rows))
-    return table
-
-
-def _fmt(x: float) -> str:
-    if not math.isfinite(x):
-        return "—" if math.isnan(x) else "∞"
-    return f"{x:.4g}" if abs(x) < 1e4 else f"{x:.0f}"
-
-
-def attitude_errors_arcsec(est: EstimateData, q_true: F64) -> F64:
-    """Rotation vectors of Λ̃_true ∘ Λ̂ [arcsec] row by row (the same instants)."""
-    return att.attitude_error(q_true, est.q) * (1.0 * ARCSEC_PER_RAD)

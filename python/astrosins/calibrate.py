@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from astrosins import _native, attitude
+from astrosins.io import atomic_path, check_input_file
 from astrosins.telemetry import Calibration, GyroData, StarData
 from astrosins.units import ARCSEC_PER_RAD, RAD_PER_DEG
 
@@ -202,8 +203,6 @@ def calibration_to_dict(cal: Calibration) -> dict[str, Any]:
 
 def write_calibration_json(path: str | Path, cal: Calibration) -> None:
     """Writes the calibration JSON atomically (temporary file in the same directory, then rename)."""
-    from astrosins.io import atomic_path
-
     text = json.dumps(calibration_to_dict(cal), indent=2, allow_nan=False)
     with atomic_path(path) as tmp:
         tmp.write_text(text + "\n", encoding="utf-8")
@@ -224,8 +223,6 @@ def _numbers(path: Path, doc: dict[str, Any], key: str, n: int) -> list[float]:
 
 def read_calibration_json(path: str | Path) -> Calibration:
     """Reads and validates a calibration JSON; errors name the file and the key."""
-    from astrosins.io import check_input_file
-
     path = check_input_file(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))

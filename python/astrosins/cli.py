@@ -1,4 +1,11 @@
-"""The ``astrosins`` command line (DESIGN.md §3). Each command is a thin shell over the Python API."""
+"""The ``astrosins`` command line (DESIGN.md §3). Each command is a thin shell over the Python API.
+
+Each command imports the modules it uses when it runs, not when this module loads, so that
+``astrosins --help`` and the light commands start without matplotlib, Dask or pyarrow (the only
+deferred imports of the package besides those of :mod:`astrosins.io`, :mod:`astrosins.montecarlo`
+and the package's lazy top level; nothing imports this module back, so they hide no cycle —
+``tests/ut_imports.py`` checks the whole graph).
+"""
 
 from __future__ import annotations
 
@@ -226,25 +233,26 @@ def compare(
     calibration: Annotated[Path | None, typer.Option(help="Calibration JSON applied to every estimator.")] = None,
 ) -> None:
     """Run every estimator on the same telemetry and print them side by side."""
-    from astrosins import baselines, io
+    from astrosins import compare as cmp
     from astrosins import config as cfg
+    from astrosins import io
 
     with _user_errors("compare"):
-        tel = baselines.load_for_compare(gyro, star, truth)
+        tel = cmp.load_for_compare(gyro, star, truth)
         io.check_same_clock(tel.gyro, tel.star, gyro, star)
-        conf = cfg.load_config(config) if config is not None else baselines.compare_config(tel)
+        conf = cfg.load_config(config) if config is not None else cmp.compare_config(tel)
         cal = None
         if calibration is not None:
             from astrosins.calibrate import read_calibration_json
 
             cal = read_calibration_json(calibration)
-        rows = baselines.compare(tel, config=conf, calibration=cal)
+        rows = cmp.compare(tel, config=conf, calibration=cal)
     title = (
         "Estimators on the same telemetry, "
         + ("calibrated" if cal is not None else "uncalibrated")
         + ("" if truth is not None else " (no truth: errors not available)")
     )
-    Console().print(baselines.compare_table(rows, title=title))
+    Console().print(cmp.compare_table(rows, title=title))
 
 
 @app.command()

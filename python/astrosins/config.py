@@ -22,8 +22,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
+from astrosins import _toml as tomllib
+from astrosins.baselines import MekfConfig
+from astrosins.io import check_input_file
+from astrosins.sins import SinsConfig
 from astrosins.telemetry import Calibration, SensorNoise, Telemetry
 from astrosins.units import RAD_PER_ARCSEC
 
@@ -82,8 +84,6 @@ def load_config(path: str | Path | None) -> EstimatorConfig:
     """Reads an estimator configuration TOML (None → the defaults)."""
     if path is None:
         return EstimatorConfig()
-    from astrosins.io import check_input_file
-
     path = check_input_file(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -107,9 +107,6 @@ def load_config(path: str | Path | None) -> EstimatorConfig:
 def validate_tables(conf: EstimatorConfig, where: str) -> None:
     """Checks the ``[sins]`` and ``[mekf]`` tables up front, whichever estimator will run, so a typo
     in either is reported (naming the file and key) before any work instead of silently ignored."""
-    from astrosins.baselines import MekfConfig
-    from astrosins.sins import SinsConfig
-
     try:
         SinsConfig.from_toml(conf.sins)
     except (TypeError, ValueError) as exc:

@@ -17,7 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import io, metrics
+from astrosins import aem, baselines, io, metrics, plots, report, simulate, sins
+from astrosins.calibrate import calibrate, write_calibration_json
+from astrosins.config import noise_from_telemetry
 from astrosins.telemetry import Calibration, EstimateData, Telemetry
 from astrosins.units import ARCSEC_PER_RAD
 
@@ -67,10 +69,6 @@ def run_demo(out_dir: str | Path, *, seed: int | None = None, step: Callable[[st
 
 
 def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResult:
-    from astrosins import aem, baselines, plots, report, simulate, sins
-    from astrosins.calibrate import calibrate, write_calibration_json
-    from astrosins.config import noise_from_telemetry
-
     say("simulate the paper's scenario")
     tel = simulate.simulate(None, seed=seed)
     simulate.write_telemetry(tel, out / "telemetry")

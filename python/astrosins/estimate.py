@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
+from astrosins import _native, baselines, sins
 from astrosins.config import EstimatorConfig
 from astrosins.telemetry import Calibration, EstimateData, GyroData, StarData
 
@@ -100,8 +102,6 @@ def retime_star(
     target, mask = _retime_targets(gyro, star, to_grid_s)
     if not mask.any():
         return star
-    from astrosins import _native
-
     q = _native.retime_star(
         np.ascontiguousarray(gyro.t, dtype=np.float64),
         np.ascontiguousarray(gyro.dtheta, dtype=np.float64),
@@ -141,8 +141,6 @@ def run(
     if star is not None and len(star) and len(gyro) >= 2:
         to_grid = None
         if method == "sins":
-            from astrosins import sins
-
             scfg = sins.SinsConfig.from_toml(config.sins)
             tq = scfg.tq_s if scfg.tq_s is not None else gyro.tq_s
             to_grid = scfg.to_s if scfg.to_s is not None else sins.infer_to_s(star, tq)
@@ -153,8 +151,6 @@ def run(
     if info is not None:
         info["retimed"] = n_retimed
     if method == "sins":
-        from astrosins import sins
-
         return sins.run_sins(
             gyro,
             star,
@@ -165,14 +161,8 @@ def run(
         )
     if star is None:
         raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
-    from astrosins import baselines
-
     cfg = baselines.MekfConfig.from_toml(config.mekf)
     if method == "mekf-gated" and cfg.max_update_rate_deg_s is None:
-        from dataclasses import replace
-
-        from astrosins import sins
-
         cfg = replace(cfg, max_update_rate_deg_s=sins.SinsConfig.from_toml(config.sins).rate_threshold_deg_s)
     run_fn = baselines.run_smoother if method == "smoother" else baselines.run_mekf
     return run_fn(gyro, star, cfg, noise=config.noise, calibration=calibration)

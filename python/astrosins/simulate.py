@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from astrosins import _native, io
+from astrosins import _toml as tomllib
 from astrosins.telemetry import GyroData, Segment, StarData, Telemetry, TruthData
 from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD
 
@@ -146,8 +147,6 @@ MAX_GYRO_SAMPLES = 4_000_000
 
 
 def _check_size(scenario_toml: str) -> None:
-    import tomllib
-
     try:  # a malformed text is left to the native validation, which names the key
         doc = tomllib.loads(scenario_toml)
         segs = doc.get("segment", [])

@@ -10,7 +10,6 @@ point :func:`run_sins`. See ``docs/sins.md`` for the algorithm, latency, continu
 from __future__ import annotations
 
 import dataclasses
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,13 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from astrosins import _native
+from astrosins import _toml as tomllib
 from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
 from astrosins.units import RAD_PER_ARCSEC, RAD_PER_DEG
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 
 @dataclass(frozen=True)
