@@ -34,7 +34,7 @@ def main() -> None:
     cal = calibration_from_telemetry(tel)
     n = len(tel.gyro)
     t_sim = best(lambda: simulate(None, seed=1), repeats)
-    cfg = SinsConfig(tp_s=float(m["tp_s"]))
+    cfg = SinsConfig(tp_s=m.tp_s)
     t_sins = best(lambda: run_sins(tel.gyro, tel.star, cfg, noise=noise, calibration=cal), repeats)
     print(f"simulate (paper, 240 s):       {1e3 * t_sim:7.2f} ms")
     print(f"run_sins (paper, {n} samples): {1e3 * t_sins:7.2f} ms = {1e9 * t_sins / n:6.0f} ns per gyro sample")

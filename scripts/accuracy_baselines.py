@@ -111,7 +111,7 @@ def mc_table(runs: int, duration_s: float) -> list[str]:
             post = np.isin(np.round(est.t * 32), np.round(tel.star.t * 32)) & (est.t >= t_from)
             late = est.t >= t_from
             dth = att.attitude_error(est.q, tel.truth.q)
-            x = np.hstack([dth, np.asarray(tel.meta["bias_rad_s"]) - est.bias])
+            x = np.hstack([dth, np.asarray(tel.meta.bias_rad_s) - est.bias])
             p = res.cov
             n6.append(np.einsum("ni,ni->n", x[post], np.linalg.solve(p[post], x[post][..., None])[..., 0]))
             n3.append(np.einsum("ni,ni->n", x[post, :3], np.linalg.solve(p[post, :3, :3], x[post, :3, None])[..., 0]))

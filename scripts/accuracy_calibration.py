@@ -104,8 +104,8 @@ def run(sets: list[CaseSet]) -> tuple[dict[tuple[str, str], Result], float]:
     for cs in sets:
         for seed in cs.seeds:
             tel = simulate(cs.scenario, seed=seed, overrides=cs.overrides or None)
-            m_true = float(tel.meta["scale_error"])
-            d_true = np.asarray(tel.meta["misalignment_rad"], dtype=np.float64)
+            m_true = float(tel.meta.scale_error)
+            d_true = np.asarray(tel.meta.misalignment_rad, dtype=np.float64)
             t0 = time.perf_counter()
             rep = cm.calibrate_report(tel.gyro, tel.star, cs.config)
             cal_time += time.perf_counter() - t0
@@ -156,8 +156,8 @@ def fmt_table(sets: list[CaseSet], res: dict[tuple[str, str], Result]) -> list[s
 def ablation() -> list[str]:
     """Noise-free paper scenario: systematic error vs SG degree/window and the IB-rate method."""
     tel = simulate(None, seed=1, overrides=_noise_free())
-    m_true = float(tel.meta["scale_error"])
-    d_true = np.asarray(tel.meta["misalignment_rad"])
+    m_true = float(tel.meta.scale_error)
+    d_true = np.asarray(tel.meta.misalignment_rad)
     lines = [
         "| SG degree | window | IB rates | rigid: \\|Δm\\| [ppm] | rigid: ‖ΔΔ‖ [″] | paper: \\|Δm\\| [ppm] "
         "| paper: ‖ΔΔ‖ [″] |",
@@ -196,7 +196,7 @@ def mekf_effect(seeds: list[int]) -> list[str]:
         cals = {
             "none": None,
             "estimated": cm.calibrate(tel.gyro, tel.star),
-            "true": Calibration(float(tel.meta["scale_error"]), tuple(tel.meta["misalignment_rad"])),
+            "true": Calibration(float(tel.meta.scale_error), tuple(tel.meta.misalignment_rad)),
         }
         for label, star in [("on", tel.star), ("off", routes_only)]:
             s = {

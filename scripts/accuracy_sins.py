@@ -51,7 +51,7 @@ COLUMNS = [
 
 def config_of(tel: Telemetry) -> SinsConfig:
     """Defaults, with the estimate period Tp of the scenario."""
-    return SinsConfig(tp_s=float(tel.meta["tp_s"]))
+    return SinsConfig(tp_s=float(tel.meta.tp_s))
 
 
 def mekf_runner() -> Callable[[Telemetry], EstimateData] | None:
@@ -87,7 +87,7 @@ def sg_sweep(seeds: int) -> list[str]:
             for w, o in cases:
                 vals = []
                 for tel in tels:
-                    cfg = SinsConfig(tp_s=float(tel.meta["tp_s"]), sg_window=w, sg_order=o)
+                    cfg = SinsConfig(tp_s=float(tel.meta.tp_s), sg_window=w, sg_order=o)
                     est = run_sins(
                         tel.gyro,
                         tel.star,

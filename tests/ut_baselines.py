@@ -27,7 +27,7 @@ STEADY_FROM_S = 30.0
 
 def _noise(tel) -> SensorNoise:  # type: ignore[no-untyped-def]
     m = tel.meta
-    return SensorNoise(m["gyro_noise_rad"] / math.sqrt(m["tq_s"]), 1e-4 * RAD_PER_ARCSEC, m["star_noise_rad"])
+    return SensorNoise(m.gyro_noise_rad / math.sqrt(m.tq_s), 1e-4 * RAD_PER_ARCSEC, m.star_noise_rad)
 
 
 def _att_rms_per_axis(est, tel, t_from: float = STEADY_FROM_S) -> float:  # type: ignore[no-untyped-def]
@@ -66,14 +66,14 @@ def test_mekf_on_a_constant_rate_pass_meets_the_bound() -> None:
     est = res.estimate
     assert est.method == "mekf" and est.sigma is not None
     assert len(est) == len(tel.gyro) and est.q.shape == (len(est), 4)
-    bound = bl.bound_for(noise, tel.meta["to_s"])
+    bound = bl.bound_for(noise, tel.meta.to_s)
     # Gyro-rate outputs see the interval-averaged variance.
     rms = _att_rms_per_axis(est, tel)
     assert rms == pytest.approx(bound["attitude_mean_rad"] / RAD_PER_ARCSEC, rel=SINGLE_PASS_REL_TOL)
     # Its own σ agrees with the bound too (steady state), and the bias is restored.
     late = est.t >= 60.0
     assert np.sqrt(np.mean(est.sigma[late] ** 2)) == pytest.approx(bound["attitude_mean_rad"], rel=0.05)
-    b_err = (est.bias[late] - np.asarray(tel.meta["bias_rad_s"])) / RAD_PER_ARCSEC
+    b_err = (est.bias[late] - np.asarray(tel.meta.bias_rad_s)) / RAD_PER_ARCSEC
     assert np.sqrt(np.mean(b_err**2)) < 0.05  # ″/s: σ_b ≈ σ_v/√T ≈ 0.01″/s here
     used = res.nis[res.outcome == "accepted"]
     assert len(used) > 400 and np.mean(used) == pytest.approx(3.0, rel=0.1)
@@ -94,10 +94,10 @@ def test_smoother_beats_the_filter() -> None:
 def test_calibration_is_applied() -> None:
     tel = constant_rate_pass(13, scale_error=2e-3, misalignment_arcsec=(30.0, -20.0, 50.0), omega_deg_s=(0.3, 0.3, 0.2))
     noise = _noise(tel)
-    cal = Calibration(2e-3, tuple(np.asarray(tel.meta["misalignment_rad"])))  # type: ignore[arg-type]
+    cal = Calibration(2e-3, tuple(np.asarray(tel.meta.misalignment_rad)))  # type: ignore[arg-type]
     good = bl.run_mekf(tel.gyro, tel.star, noise=noise, calibration=cal)
     raw = bl.run_mekf(tel.gyro, tel.star, noise=noise)
-    b_true = np.asarray(tel.meta["bias_rad_s"])
+    b_true = np.asarray(tel.meta.bias_rad_s)
     late = good.t >= 60.0
     # Uncalibrated, b̂ absorbs (m I + [Δ×]) ω ≈ 2e-3 × 1600″/s ≈ 3″/s (DESIGN §7's trap).
     assert np.max(np.abs(good.bias[late] - b_true)) / RAD_PER_ARCSEC < 0.1
@@ -194,7 +194,7 @@ def test_cli_estimate_and_compare(tmp_path: Path) -> None:
         assert r.exit_code == 0, r.output
         est = io.read_estimate(out)
         # Rows on multiples of Tp, by default the SINS's (To): DESIGN.md §3.
-        to_s = tel.meta["to_s"]
+        to_s = tel.meta.to_s
         assert np.allclose(est.t / to_s, np.round(est.t / to_s), atol=1e-9)
         assert len(est) == round(float(tel.gyro.t[-1]) / to_s)
         assert _att_rms_per_axis(est, tel, 20.0) < 0.5
@@ -226,7 +226,7 @@ def test_cli_compare_on_a_simulated_directory(tmp_path: Path) -> None:
     d = tmp_path / "tel"
     loaded = compare.load_for_compare(d / "gyro.csv", d / "star.csv", d / "truth.csv")
     assert [s.name for s in loaded.segments] == [s.name for s in tel.segments]
-    assert "bias_rad_s" in loaded.meta
+    assert loaded.meta.bias_rad_s == pytest.approx(tel.meta.bias_rad_s, rel=1e-15)
     r = CliRunner().invoke(
         app, ["compare", "--gyro", str(d / "gyro.csv"), "--star", str(d / "star.csv"), "--truth", str(d / "truth.csv")]
     )
@@ -237,7 +237,7 @@ def test_cli_compare_on_a_simulated_directory(tmp_path: Path) -> None:
 def test_default_output_period_is_the_sins_tp() -> None:
     tel = constant_rate_pass(23, duration_s=20.0)
     noise = _noise(tel)
-    to_s = tel.meta["to_s"]
+    to_s = tel.meta.to_s
     assert bl.default_output_period_s(tel.gyro, tel.star) == pytest.approx(to_s)
     for fn in (bl.run_mekf, bl.run_smoother):
         est = fn(tel.gyro, tel.star, noise=noise)

@@ -8,7 +8,16 @@ import math
 import numpy as np
 
 from astrosins import attitude as att
-from astrosins.telemetry import Calibration, GyroData, Segment, SensorNoise, StarData, Telemetry, TruthData
+from astrosins.telemetry import (
+    Calibration,
+    GyroData,
+    Segment,
+    SensorNoise,
+    StarData,
+    Telemetry,
+    TelemetryMeta,
+    TruthData,
+)
 from astrosins.units import RAD_PER_ARCSEC, RAD_PER_DEG
 
 
@@ -55,16 +64,17 @@ def constant_rate_pass(
         head = np.zeros(len(t_star), dtype=np.int64)
     q_star = att.multiply(q_at(t_star), att.from_rotvec(v))
     truth = TruthData(t, q_at(t), np.broadcast_to(w, (n, 3)).copy())
-    meta = {
-        "tq_s": tq_s,
-        "to_s": star_every * tq_s,
-        "bias_rad_s": b.tolist(),
-        "scale_error": scale_error,
-        "misalignment_rad": (np.asarray(misalignment_arcsec) * RAD_PER_ARCSEC).tolist(),
-        "gyro_noise_rad": gyro_noise_arcsec * RAD_PER_ARCSEC,
-        "star_noise_rad": star_noise_arcsec * RAD_PER_ARCSEC,
-        "seed": seed,
-    }
+    d = np.asarray(misalignment_arcsec) * RAD_PER_ARCSEC
+    meta = TelemetryMeta(
+        tq_s=tq_s,
+        to_s=star_every * tq_s,
+        bias_rad_s=(float(b[0]), float(b[1]), float(b[2])),
+        scale_error=scale_error,
+        misalignment_rad=(float(d[0]), float(d[1]), float(d[2])),
+        gyro_noise_rad=gyro_noise_arcsec * RAD_PER_ARCSEC,
+        star_noise_rad=star_noise_arcsec * RAD_PER_ARCSEC,
+        seed=seed,
+    )
     return Telemetry(
         GyroData(t, dtheta),
         StarData.from_arrays(t_star, q_star, head=head),

@@ -9,7 +9,7 @@ import numpy as np
 
 from astrosins import attitude as att
 from astrosins import plots, report
-from astrosins.telemetry import EstimateData, GyroData, Segment, StarData, Telemetry, TruthData
+from astrosins.telemetry import EstimateData, GyroData, Segment, StarData, Telemetry, TelemetryMeta, TruthData
 from astrosins.units import RAD_PER_ARCSEC
 
 
@@ -24,7 +24,7 @@ def _tel(rng: np.random.Generator) -> tuple[Telemetry, EstimateData]:
         StarData.from_arrays(t, q),
         TruthData(t, q, w),
         segments=[Segment("M1", "route", 0, 10), Segment("RM1", "maneuver", 10, 20)],
-        meta={"bias_rad_s": b.tolist()},
+        meta=TelemetryMeta(bias_rad_s=(b[0], b[1], b[2])),
     )
     est = EstimateData(t, att.multiply(q, err), w + 1e-7, np.tile(b, (len(t), 1)), method="sins")
     return tel, est

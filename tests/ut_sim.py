@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -74,11 +76,15 @@ def test_clocks_and_meta(paper: Telemetry) -> None:
     assert len(paper.star) == 961 and paper.star.t[1] == to and paper.star.valid.all()
     assert (paper.star.head == -1).all()
     assert [int(h.head[0]) for h in paper.star_heads] == [0, 1, 2]
-    for key in ("tq_s", "to_s", "seed", "epoch", "bias_rad_s", "scale_error", "misalignment_rad"):
-        assert key in paper.meta
-    assert paper.meta["gyro_noise_rad"] == pytest.approx(0.013 * RAD_PER_ARCSEC)
-    assert paper.meta["star_noise_rad"] == pytest.approx(0.33 * RAD_PER_ARCSEC, rel=1e-3)
-    np.testing.assert_allclose(np.array(paper.meta["bias_rad_s"]) / RAD_PER_ARCSEC, [1.0, -0.8, 0.3])
+    # Every field of a simulated pass is set, and none is left in ``extra`` (a new simulator key
+    # must become a field of TelemetryMeta).
+    values = {f.name: getattr(paper.meta, f.name) for f in dataclasses.fields(paper.meta) if f.name != "extra"}
+    unset = [k for k, v in values.items() if v is None or (isinstance(v, tuple) and not v)]
+    assert unset == ["quantization_rad", "saturation_rad_s"] and paper.meta.extra == {}  # both off in paper.toml
+    assert paper.meta.tq_s == tq and paper.meta.to_s == to and paper.meta.epoch == "2010-09-01T00:00:00Z"
+    assert paper.meta.gyro_noise_rad == pytest.approx(0.013 * RAD_PER_ARCSEC)
+    assert paper.meta.star_noise_rad == pytest.approx(0.33 * RAD_PER_ARCSEC, rel=1e-3)
+    np.testing.assert_allclose(np.array(paper.meta.bias_rad_s) / RAD_PER_ARCSEC, [1.0, -0.8, 0.3])
     assert np.linalg.norm(paper.truth.q, axis=1) == pytest.approx(1.0, abs=1e-14)
 
 
@@ -92,16 +98,16 @@ def test_default_text_is_the_shipped_file() -> None:
 
 def test_seed_and_overrides(paper: Telemetry) -> None:
     a = simulate(seed=7)
-    assert a.meta["seed"] == 7
+    assert a.meta.seed == 7
     assert not np.array_equal(a.gyro.dtheta, paper.gyro.dtheta)
     assert paper.truth is not None and a.truth is not None
     np.testing.assert_array_equal(a.truth.q, paper.truth.q)
     b = simulate(overrides={"gyro.bias_arcsec_s": [2.0, 0.0, -1.0], "segment[1].peak_rate_deg_s": 4.5})
-    np.testing.assert_allclose(np.array(b.meta["bias_rad_s"]) / RAD_PER_ARCSEC, [2.0, 0.0, -1.0])
+    np.testing.assert_allclose(np.array(b.meta.bias_rad_s) / RAD_PER_ARCSEC, [2.0, 0.0, -1.0])
     assert segment_table(b)[1]["max_rate_deg_s"] == pytest.approx(4.5, abs=1e-9)
-    assert "gyro.bias_arcsec_s" in b.meta["scenario"]
+    assert "gyro.bias_arcsec_s" in b.meta.scenario
     # The effective text reproduces the run.
-    c = simulate(b.meta["scenario"])
+    c = simulate(b.meta.scenario)
     np.testing.assert_array_equal(c.gyro.dtheta, b.gyro.dtheta)
 
 
@@ -157,11 +163,11 @@ def test_outages_and_rate_limit_invalidate(agile: Telemetry) -> None:
 
 
 def test_agile_scenario_differs_and_runs_at_64_hz(agile: Telemetry, paper: Telemetry) -> None:
-    assert agile.meta["tq_s"] == 1 / 64 and agile.gyro.tq_s == pytest.approx(1 / 64)
+    assert agile.meta.tq_s == 1 / 64 and agile.gyro.tq_s == pytest.approx(1 / 64)
     for key in ("bias_rad_s", "scale_error", "misalignment_rad"):
-        assert agile.meta[key] != paper.meta[key]
+        assert getattr(agile.meta, key) != getattr(paper.meta, key)
     # Bias random walk on: the true bias moves.
-    b = agile.meta["bias_truth_rad_s"]
+    b = agile.meta.bias_truth_rad_s
     assert np.ptp(b[:, 0]) > 0.0
 
 
@@ -240,4 +246,4 @@ def test_telemetry_directory_round_trip(tmp_path: Path) -> None:
         np.testing.assert_allclose(back.truth.q, tel.truth.q, rtol=0, atol=1e-15)
         assert back.segments == tel.segments
         assert len(back.star_heads) == len(tel.star_heads)
-        assert back.meta["scale_error"] == tel.meta["scale_error"]
+        assert back.meta == replace(tel.meta, bias_truth_rad_s=None)  # bias_truth is its own file

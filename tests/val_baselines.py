@@ -50,7 +50,7 @@ def _run(seed: int, gyro_noise: float, star_noise: float, omega: tuple, bias: tu
         star_noise_arcsec=star_noise,
     )
     noise = SensorNoise(
-        gyro_noise * RAD_PER_ARCSEC / math.sqrt(tel.meta["tq_s"]), 1e-4 * RAD_PER_ARCSEC, star_noise * RAD_PER_ARCSEC
+        gyro_noise * RAD_PER_ARCSEC / math.sqrt(tel.meta.tq_s), 1e-4 * RAD_PER_ARCSEC, star_noise * RAD_PER_ARCSEC
     )
     # Every gyro sample (Tp = Tq): the statistics need the rows between updates too.
     res = bl.run_mekf_detailed(tel.gyro, tel.star, noise=noise, output_period_s=tel.gyro.tq_s)
@@ -71,11 +71,11 @@ def test_mekf_consistency_and_bound(name: str, gyro_noise: float, star_noise: fl
         est = res.estimate
         assert tel.truth is not None
         # Rows after an update: the star time tags (on the gyro clock), steady state only.
-        post = np.isin(np.round(est.t / tel.meta["tq_s"]), np.round(tel.star.t / tel.meta["tq_s"]))
+        post = np.isin(np.round(est.t / tel.meta.tq_s), np.round(tel.star.t / tel.meta.tq_s))
         post &= est.t >= steady_from_s
         # Error state of the filter: truth = Λ̂ ∘ δΛ(δθ), b = b̂ + δb.
         dth = att.attitude_error(est.q, tel.truth.q)
-        db = np.asarray(tel.meta["bias_rad_s"]) - est.bias
+        db = np.asarray(tel.meta.bias_rad_s) - est.bias
         x = np.hstack([dth, db])[post]
         p = res.cov[post]
         nees6.append(np.einsum("ni,ni->n", x, np.linalg.solve(p, x[..., None])[..., 0]))
@@ -86,7 +86,7 @@ def test_mekf_consistency_and_bound(name: str, gyro_noise: float, star_noise: fl
         err_all.append(dth[est.t >= steady_from_s])
         t_post = est.t[post]
     assert t_post is not None
-    bound = bl.bound_for(noise, tel.meta["to_s"])
+    bound = bl.bound_for(noise, tel.meta.to_s)
     a_nees6, a_nees3 = np.mean(nees6, axis=0), np.mean(nees3, axis=0)
     n_min = min(len(x) for x in nis)
     a_nis = np.mean([x[:n_min] for x in nis], axis=0)

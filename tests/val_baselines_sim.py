@@ -59,7 +59,7 @@ def test_mekf_on_the_simulator_is_consistent_and_meets_the_bound(rate: tuple, gy
         assert len(ie) == len(est)
         post = np.isin(np.round(est.t / 0.03125), np.round(tel.star.t / 0.03125)) & (est.t >= STEADY_FROM_S)
         dth = att.attitude_error(est.q, tel.truth.q[it])
-        b_true = np.asarray(tel.meta["bias_truth_rad_s"])
+        b_true = np.asarray(tel.meta.bias_truth_rad_s)
         x = np.hstack([dth, b_true[: len(est)] - est.bias])[post]
         p = res.cov[post]
         n6.append(np.einsum("ni,ni->n", x, np.linalg.solve(p, x[..., None])[..., 0]))

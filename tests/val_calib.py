@@ -41,8 +41,8 @@ def _noise_free_overrides() -> dict[str, object]:
 
 
 def _errors(tel, est):
-    dm = float(est["scale_error"]) - float(tel.meta["scale_error"])
-    dd = (np.asarray(est["misalignment_rad"]) - np.asarray(tel.meta["misalignment_rad"])) / RAD_PER_ARCSEC
+    dm = float(est["scale_error"]) - float(tel.meta.scale_error)
+    dd = (np.asarray(est["misalignment_rad"]) - np.asarray(tel.meta.misalignment_rad)) / RAD_PER_ARCSEC
     return dm, dd
 
 
@@ -69,7 +69,7 @@ def test_noise_free_paper_scenario_has_no_systematic_error():
         dm, dd = _errors(tel, rep[method])
         assert abs(dm) < NOISE_FREE_M_TOL, f"{method}: {dm}"
         assert np.max(np.abs(dd)) < NOISE_FREE_DELTA_TOL_ARCSEC, f"{method}: {dd}"
-        db = (np.asarray(rep[method]["bias_rad_s"]) - np.asarray(tel.meta["bias_rad_s"])) / RAD_PER_ARCSEC
+        db = (np.asarray(rep[method]["bias_rad_s"]) - np.asarray(tel.meta.bias_rad_s)) / RAD_PER_ARCSEC
         assert np.max(np.abs(db)) < 1e-4, f"{method}: bias error {db} arcsec/s"
 
 

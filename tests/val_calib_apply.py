@@ -31,7 +31,7 @@ def test_calibration_lowers_the_mekf_attitude_error(seed):
     routes_only = StarData.from_arrays(tel.star.t, tel.star.q, tel.star.valid & ~man, tel.star.head)
     noise = noise_from_telemetry(tel)
     estimated = cm.calibrate(tel.gyro, tel.star)
-    true = Calibration(float(tel.meta["scale_error"]), tuple(tel.meta["misalignment_rad"]))
+    true = Calibration(float(tel.meta.scale_error), tuple(tel.meta.misalignment_rad))
     for star, gain in [(tel.star, MIN_GAIN_AS_ON), (routes_only, MIN_GAIN_AS_OFF)]:
         err = {
             name: metrics.summary(baselines.run_mekf(tel.gyro, star, noise=noise, calibration=c), tel)[
@@ -86,7 +86,7 @@ def test_calibration_lowers_the_sins_attitude_error(seed):
     cals = {
         "none": None,
         "estimated": cm.calibrate(tel.gyro, tel.star),
-        "true": Calibration(float(tel.meta["scale_error"]), tuple(tel.meta["misalignment_rad"])),
+        "true": Calibration(float(tel.meta.scale_error), tuple(tel.meta.misalignment_rad)),
     }
     err = {
         k: metrics.summary(sins.run_sins(tel.gyro, tel.star, noise=noise, calibration=c), tel)[

@@ -116,7 +116,7 @@ def test_retimed_quaternions_match_truth_at_gyro_instants() -> None:
 def test_sins_grid_rows_far_off_are_left_alone() -> None:
     """For the SINS only rows within Tq/2 of its To grid are retimed; the others are returned as they are."""
     tel, _ = _pass(SEEDS[0])
-    tq, to = tel.meta["tq_s"], tel.meta["to_s"]
+    tq, to = tel.meta.tq_s, tel.meta.to_s
     star = shifted_star(SEEDS[0], 0.6 * tq)
     out = estimate.retime_star(tel.gyro, star, None, to_grid_s=to)
     assert np.array_equal(out.t, star.t) and np.array_equal(out.q, star.q)

@@ -47,16 +47,16 @@ def test_combined_as_noise_is_033_arcsec_per_axis(runs: list[Telemetry]) -> None
 
 
 def test_head_noise_larger_about_boresight(runs: list[Telemetry]) -> None:
-    for h, meta in enumerate(runs[0].meta["heads"]):
+    for h, meta in enumerate(runs[0].meta.heads):
         e_b = np.vstack([_star_errors(t, t.star_heads[h].q) for t in runs])
         # Body-axes error into head axes: e_H = M̃ e_B M.
-        mount = np.asarray(meta["mount_quaternion"])[None, :]
+        mount = np.asarray(meta.mount_quaternion)[None, :]
         e_h = attitude.rotate(attitude.conjugate(mount), e_b)
         std = e_h.std(axis=0, ddof=1)
         n = e_h.shape[0]
         cross, about = (
-            meta["cross_boresight_noise_rad"] * ARCSEC_PER_RAD,
-            meta["about_boresight_noise_rad"] * ARCSEC_PER_RAD,
+            meta.cross_boresight_noise_rad * ARCSEC_PER_RAD,
+            meta.about_boresight_noise_rad * ARCSEC_PER_RAD,
         )
         print(f"head {h}: std (x, y, boresight z) = {std} arcsec, spec ({cross}, {cross}, {about})")
         assert std[2] > 3.0 * max(std[0], std[1])
@@ -82,10 +82,10 @@ def test_noise_free_increments_integrate_to_the_truth() -> None:
     update φ_k + (1/12) φ_{k−1} × φ_k reproduces the independently integrated truth attitude."""
     tel = simulate(overrides={"gyro.noise_arcsec_per_increment": 0.0})
     assert tel.truth is not None
-    m, d = tel.meta["scale_error"], np.asarray(tel.meta["misalignment_rad"])
+    m, d = tel.meta.scale_error, np.asarray(tel.meta.misalignment_rad)
     s_delta_t = attitude.to_dcm(attitude.from_rotvec(d[None, :]))[0]  # S^Δᵀ = C(Λ^Δ)
-    b = np.asarray(tel.meta["bias_rad_s"])
-    phi = (tel.gyro.dtheta @ s_delta_t.T) / (1.0 - m) + b * tel.meta["tq_s"]
+    b = np.asarray(tel.meta.bias_rad_s)
+    phi = (tel.gyro.dtheta @ s_delta_t.T) / (1.0 - m) + b * tel.meta.tq_s
     rot = phi.copy()
     rot[1:] += np.cross(phi[:-1], phi[1:]) / 12.0
     dq = attitude.from_rotvec(rot)
@@ -110,7 +110,7 @@ def test_rate_degradation_and_outliers_on_the_agile_heads() -> None:
     rate = np.linalg.norm(tel.truth.omega[k], axis=1) * DEG_PER_RAD
     h = tel.star_heads[1]  # no outliers on this head
     e = attitude.attitude_error(tel.truth.q[k], h.q) * ARCSEC_PER_RAD
-    mount = np.asarray(tel.meta["heads"][1]["mount_quaternion"])[None, :]
+    mount = np.asarray(tel.meta.heads[1].mount_quaternion)[None, :]
     e_h = attitude.rotate(attitude.conjugate(mount), e)
     # Cross-boresight noise normalised by the model's rate factor is σ_c = 0.5 arcsec at every rate.
     z = e_h[h.valid, :2] / (1.0 + 0.3 * rate[h.valid, None])

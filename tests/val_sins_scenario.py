@@ -58,7 +58,7 @@ def _att_bound_arcsec(tel: Telemetry) -> float:
     route = metrics.segment_mask(tel.star.t[ia], tel.segments, "route") & tel.star.valid[ia]
     sig = metrics.rms(e[route])
     arw = noise_from_telemetry(tel).arw_rad_rt_s
-    to = float(tel.meta["to_s"])
+    to = float(tel.meta.to_s)
     return math.sqrt(float(np.sum(arw * sig * math.sqrt(to)))) * ARCSEC_PER_RAD
 
 
@@ -66,7 +66,7 @@ def _run(tel: Telemetry):  # type: ignore[no-untyped-def]
     return run_sins(
         tel.gyro,
         tel.star,
-        SinsConfig(tp_s=float(tel.meta["tp_s"])),
+        SinsConfig(tp_s=float(tel.meta.tp_s)),
         noise=noise_from_telemetry(tel),
         calibration=calibration_from_telemetry(tel),
     )
@@ -86,8 +86,8 @@ def test_bias_and_attitude_on_five_seeds(name: str) -> None:
         assert s["bias_rms_rel_pct"] <= BIAS_RMS_PCT_MAX[name], msg
         assert s["att_rms_route_arcsec"] <= ATT_BOUND_FACTOR * bound, f"{msg}; bound {bound:.3f}″"
         # The SG filter must beat the raw gyro rate noise (σ per increment / Tq, norm of 3 axes).
-        tq = float(tel.meta["tq_s"])
-        raw_rate = math.sqrt(3.0) * float(tel.meta["gyro_noise_rad"]) / tq * ARCSEC_PER_RAD
+        tq = float(tel.meta.tq_s)
+        raw_rate = math.sqrt(3.0) * float(tel.meta.gyro_noise_rad) / tq * ARCSEC_PER_RAD
         assert s["rate_rms_route_arcsec_s"] < raw_rate, msg
 
 
@@ -121,7 +121,7 @@ def test_realtime_mode_has_the_smoothed_attitude_and_a_usable_rate(scenario: str
     at the sample time, noisier than the zero-phase one."""
     tel = simulate_mod.simulate(scenario, seed=3)
     kw = {"noise": noise_from_telemetry(tel), "calibration": calibration_from_telemetry(tel)}
-    tp = float(tel.meta["tp_s"])
+    tp = float(tel.meta.tp_s)
     s = metrics.summary(run_sins(tel.gyro, tel.star, SinsConfig(tp_s=tp), **kw), tel)  # type: ignore[arg-type]
     r = metrics.summary(run_sins(tel.gyro, tel.star, SinsConfig(tp_s=tp, mode="realtime"), **kw), tel)  # type: ignore[arg-type]
     # Same boundary attitudes; mid-interval estimates from the predictor: within 5 %.
@@ -129,6 +129,6 @@ def test_realtime_mode_has_the_smoothed_attitude_and_a_usable_rate(scenario: str
     assert r["att_rms_maneuver_arcsec"] <= 1.05 * s["att_rms_maneuver_arcsec"], (r, s)
     # The causal rate is at most ~1.5× the raw gyro rate noise (σ per increment/Tq, norm), and
     # the zero-phase smoothed one is better than it.
-    raw_rate = math.sqrt(3.0) * float(tel.meta["gyro_noise_rad"]) / float(tel.meta["tq_s"]) * ARCSEC_PER_RAD
+    raw_rate = math.sqrt(3.0) * float(tel.meta.gyro_noise_rad) / float(tel.meta.tq_s) * ARCSEC_PER_RAD
     assert r["rate_rms_route_arcsec_s"] < 1.5 * raw_rate and r["rate_rms_maneuver_arcsec_s"] < 1.5 * raw_rate, r
     assert s["rate_rms_route_arcsec_s"] < r["rate_rms_route_arcsec_s"]

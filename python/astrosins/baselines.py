@@ -25,6 +25,7 @@ from astrosins.telemetry import (
     GyroData,
     SensorNoise,
     StarData,
+    TelemetryMeta,
 )
 from astrosins.units import ARCSEC_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG
 
@@ -185,14 +186,14 @@ def _heads_from_toml(value: Any, where: str) -> dict[int, HeadNoise]:
     return out
 
 
-def heads_from_meta(meta: dict[str, Any]) -> dict[int, HeadNoise]:
-    """Per-head noise of a simulated pass (``tel.meta["heads"]``: mounting quaternion, cross- and
+def heads_from_meta(meta: TelemetryMeta) -> dict[int, HeadNoise]:
+    """Per-head noise of a simulated pass (``tel.meta.heads``: mounting quaternion, cross- and
     about-boresight 1σ), keyed by the head index of ``tel.star_heads``."""
     out: dict[int, HeadNoise] = {}
-    for i, h in enumerate(meta.get("heads", [])):
-        cross = float(h["cross_boresight_noise_rad"]) * ARCSEC_PER_RAD
-        about = float(h["about_boresight_noise_rad"]) * ARCSEC_PER_RAD
-        out[i] = HeadNoise(tuple(float(x) for x in h["mount_quaternion"]), (cross, cross, about))  # type: ignore[arg-type]
+    for i, h in enumerate(meta.heads):
+        cross = h.cross_boresight_noise_rad * ARCSEC_PER_RAD
+        about = h.about_boresight_noise_rad * ARCSEC_PER_RAD
+        out[i] = HeadNoise(h.mount_quaternion, (cross, cross, about))
     return out
 
 

@@ -145,7 +145,7 @@ def simulate(
             where = f"{scenario}: " if scenario is not None else ""
             raise ValueError(f"{where}{e}; nothing was written") from None
         paths = sim.write_telemetry(tel, out, fmt)
-    table = Table(title=f"{tel.meta['name']}: segment plan (max |ω| of the truth)")
+    table = Table(title=f"{tel.meta.name or 'scenario'}: segment plan (max |ω| of the truth)")
     for col in ("segment", "kind", "t0 [s]", "t1 [s]", "max |ω| [°/s]"):
         table.add_column(col, justify="left" if col in ("segment", "kind") else "right")
     for row in sim.segment_table(tel):

@@ -65,7 +65,7 @@ def summary_against_truth(est: EstimateData, tel: Telemetry) -> dict[str, float]
         return {}
     if not tel.segments:
         tel = Telemetry(tel.gyro, tel.star, tel.truth, tel.star_heads, segments_from_truth(tel), tel.meta)
-    if "bias_rad_s" in tel.meta:
+    if tel.meta.bias_rad_s is not None:
         return metrics.summary(est, tel)
     err = metrics.errors(est, truth)
     route = metrics.segment_mask(err.t, tel.segments, "route")
@@ -130,7 +130,7 @@ def load_for_compare(gyro: str | Path, star: str | Path, truth: str | Path | Non
 def compare_config(tel: Telemetry) -> EstimatorConfig:
     """The estimator configuration :func:`compare` uses from the command line: the simulated sensor
     noise when the pass says what it was (``meta``), else the documented defaults."""
-    if {"tq_s", "gyro_noise_rad", "star_noise_rad"} <= set(tel.meta):
+    if tel.meta.has_sensor_noise:
         return EstimatorConfig(noise=noise_from_telemetry(tel))
     return EstimatorConfig()
 

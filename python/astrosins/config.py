@@ -118,16 +118,21 @@ def validate_tables(conf: EstimatorConfig, where: str) -> None:
 
 
 def noise_from_telemetry(tel: Telemetry) -> SensorNoise:
-    """The noise a simulated pass was generated with (its ``meta``), for tuning on known sensors."""
+    """The noise a simulated pass was generated with (its ``meta``), for tuning on known sensors.
+    The RRW is at least the default's (a bias held exactly constant still needs a small allowance);
+    unset (recorded telemetry) → ``ValueError`` naming the missing fields."""
     m = tel.meta
-    tq = float(m["tq_s"])
-    arw = float(m["gyro_noise_rad"]) / math.sqrt(tq)
-    rrw = float(m.get("rrw_rad_s_rt_s", SensorNoise.paper_default().rrw_rad_s_rt_s))
-    return SensorNoise(arw, max(rrw, SensorNoise.paper_default().rrw_rad_s_rt_s), float(m["star_noise_rad"]))
+    m.require("tq_s", "gyro_noise_rad", "star_noise_rad", what="the sensor noise of a pass")
+    assert m.tq_s is not None and m.gyro_noise_rad is not None and m.star_noise_rad is not None
+    floor = SensorNoise.paper_default().rrw_rad_s_rt_s
+    rrw = m.rrw_rad_s_rt_s if m.rrw_rad_s_rt_s is not None else floor
+    return SensorNoise(m.gyro_noise_rad / math.sqrt(m.tq_s), max(rrw, floor), m.star_noise_rad)
 
 
 def calibration_from_telemetry(tel: Telemetry) -> Calibration:
     """The true calibration (m, Δ) of a simulated pass (its ``meta``): what an ideal offline
     calibration would return, for judging the estimators apart from the calibration (DESIGN §7)."""
-    d = [float(x) for x in tel.meta["misalignment_rad"]]
-    return Calibration(float(tel.meta["scale_error"]), (d[0], d[1], d[2]), {"method": "truth"})
+    m = tel.meta
+    m.require("scale_error", "misalignment_rad", what="the true calibration of a pass")
+    assert m.scale_error is not None and m.misalignment_rad is not None
+    return Calibration(m.scale_error, m.misalignment_rad, {"method": "truth"})

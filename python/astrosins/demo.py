@@ -19,7 +19,7 @@ import numpy as np
 
 from astrosins import aem, baselines, io, metrics, plots, report, simulate, sins
 from astrosins.calibrate import calibrate, write_calibration_json
-from astrosins.config import noise_from_telemetry
+from astrosins.config import calibration_from_telemetry, noise_from_telemetry
 from astrosins.telemetry import Calibration, EstimateData, Telemetry
 from astrosins.units import ARCSEC_PER_RAD
 
@@ -86,8 +86,9 @@ def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResu
     cal = calibrate(tel.gyro, tel.star)
     costs["calibration"] = 1e9 * (time.perf_counter() - t0) / n
     write_calibration_json(out / "calibration.json", cal)
-    m_true = float(tel.meta["scale_error"])
-    d_true = np.asarray(tel.meta["misalignment_rad"], dtype=np.float64)
+    truth = calibration_from_telemetry(tel)
+    m_true = truth.scale_error
+    d_true = np.asarray(truth.misalignment_rad, dtype=np.float64)
     calib_errors = {
         "scale_error_pct": 100.0 * abs(cal.scale_error - m_true),
         "misalignment_arcsec": float(np.linalg.norm(np.asarray(cal.misalignment_rad) - d_true) * ARCSEC_PER_RAD),
@@ -104,8 +105,9 @@ def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResu
         ests[name], costs[name] = _timed(fn, n)
 
     summaries = {k: metrics.summary(e, tel) for k, e in ests.items()}
-    bound = baselines.bound_for(noise, float(tel.meta["to_s"]))
-    route_bound = baselines.route_bound_arcsec(noise, float(tel.meta["to_s"]))
+    to_s = float(tel.meta.to_s) if tel.meta.to_s is not None else sins.DEFAULT_TO_S
+    bound = baselines.bound_for(noise, to_s)
+    route_bound = baselines.route_bound_arcsec(noise, to_s)
 
     say("figures, report, AEM and estimate files")
     files: dict[str, Path] = {}
@@ -113,7 +115,7 @@ def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResu
         files[f"estimate_{k}"] = out / f"estimate_{k}.csv"
         io.write_estimate(files[f"estimate_{k}"], ests[k])
     files["aem"] = out / "sins.aem"
-    aem.write_aem(files["aem"], ests["sins"], epoch=str(tel.meta.get("epoch", aem.DEFAULT_EPOCH)))
+    aem.write_aem(files["aem"], ests["sins"], epoch=tel.meta.epoch or aem.DEFAULT_EPOCH)
     figs = plots.write_review_figures([ests["mekf"], ests["sins"]], tel, out / "figures")
     files.update({f"fig_{k}": v for k, v in figs.items()})
     result = DemoResult(tel, cal, ests, summaries, costs, calib_errors, bound, route_bound, files)

@@ -91,9 +91,10 @@ def bias_settling_time(t: F64, bias_err: F64, bias_true: F64, rel_tol: float = 0
 
 def true_bias_at(tel: Telemetry, t: F64) -> F64:
     """The true b^g [rad/s] at the instants ``t``, (N, 3): the simulator's per-increment bias
-    (``meta["bias_truth_rad_s"]``, on the gyro clock) when it random-walks, else the constant b(0)."""
-    b0 = np.asarray(tel.meta["bias_rad_s"], dtype=np.float64)
-    bt = tel.meta.get("bias_truth_rad_s")
+    (``meta.bias_truth_rad_s``, on the gyro clock) when it random-walks, else the constant b(0)."""
+    tel.meta.require("bias_rad_s", what="the true bias")
+    b0 = np.asarray(tel.meta.bias_rad_s, dtype=np.float64)
+    bt = tel.meta.bias_truth_rad_s
     if bt is None:
         return np.tile(b0, (len(t), 1))
     bt = np.asarray(bt, dtype=np.float64)
@@ -119,7 +120,7 @@ def summary(est: EstimateData, tel: Telemetry, bias_from_s: float = 60.0) -> dic
         "rate_rms_maneuver_arcsec_s": rms_norm(err.rate_arcsec_s[man]),
     }
     if err.bias_arcsec_s is not None:
-        b_arcsec = np.asarray(tel.meta["bias_rad_s"], dtype=np.float64) * ARCSEC_PER_RAD  # |b(0)| sets the scale
+        b_arcsec = np.asarray(tel.meta.bias_rad_s, dtype=np.float64) * ARCSEC_PER_RAD  # |b(0)| sets the scale
         after = err.t >= bias_from_s
         out["bias_settle_5pct_s"] = bias_settling_time(err.t, err.bias_arcsec_s, b_arcsec, 0.05)
         out["bias_rms_rel_pct"] = 100.0 * rms_norm(err.bias_arcsec_s[after]) / float(np.linalg.norm(b_arcsec))

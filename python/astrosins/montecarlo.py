@@ -76,8 +76,9 @@ def run_one(spec: CampaignSpec, seed: int) -> dict[str, float]:
         cal = calibration_from_telemetry(tel)
     elif spec.calibration == "estimated":
         cal = calibrate(tel.gyro, tel.star)
-        row["calib.scale_error_ppm"] = 1e6 * (cal.scale_error - float(tel.meta["scale_error"]))
-        d = (np.asarray(cal.misalignment_rad) - np.asarray(tel.meta["misalignment_rad"])) * ARCSEC_PER_RAD
+        true_cal = calibration_from_telemetry(tel)
+        row["calib.scale_error_ppm"] = 1e6 * (cal.scale_error - true_cal.scale_error)
+        d = (np.asarray(cal.misalignment_rad) - np.asarray(true_cal.misalignment_rad)) * ARCSEC_PER_RAD
         row["calib.misalignment_err_arcsec"] = float(np.linalg.norm(d))
     config = EstimatorConfig(noise=noise_from_telemetry(tel))
     for method in spec.methods:

@@ -69,11 +69,11 @@ def _series_figure(
     with plt.rc_context(STYLE):
         fig, axs = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)
         for est in ests:
-            b_true = metrics.true_bias_at(tel, est.t) if "bias_rad_s" in tel.meta else None
+            b_true = metrics.true_bias_at(tel, est.t) if tel.meta.bias_rad_s is not None else None
             e = metrics.errors(est, tel.truth, b_true)
             series = {"attitude": e.attitude_arcsec, "rate": e.rate_arcsec_s, "bias": e.bias_arcsec_s}[what]
             if series is None:
-                raise ValueError(f"the {what} figure needs the true bias (meta['bias_rad_s'])")
+                raise ValueError(f"the {what} figure needs the true bias (meta.bias_rad_s)")
             for j, ax in enumerate(axs):
                 ax.plot(e.t, series[:, j], lw=0.7, color=COLORS.get(est.method), label=_label(est))
                 if what == "attitude" and est.sigma is not None:
@@ -96,7 +96,8 @@ def _series_figure(
 
 def fig_bias(ests: Sequence[EstimateData], tel: Telemetry) -> Figure:
     """Paper Fig. 7: bias estimates against the true b^g (″/s)."""
-    b_true = np.asarray(tel.meta["bias_rad_s"], dtype=np.float64) * ARCSEC_PER_RAD
+    tel.meta.require("bias_rad_s", what="the bias figure")
+    b_true = np.asarray(tel.meta.bias_rad_s, dtype=np.float64) * ARCSEC_PER_RAD
     b_series = metrics.true_bias_at(tel, tel.gyro.t) * ARCSEC_PER_RAD
     with plt.rc_context(STYLE):
         fig, axs = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)

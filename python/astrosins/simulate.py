@@ -9,17 +9,17 @@
 - ``star_heads``: one :class:`StarData` per head (``head`` = its index), the **body** quaternion that
   head implies (its own attitude times the inverse mounting), same clock;
 - ``truth``: Λ and ω at ``t = 0`` and at every gyro time (N + 1 rows);
-- ``segments``: the motion plan; ``meta``: the keys listed in the Telemetry docstring plus
-  ``tp_s, duration_s, name, description, misalignment_quaternion, rrw_rad_s_rt_s, quantization_rad,
-  saturation_rad_s, initial_quaternion, blend_s, heads`` and ``bias_truth_rad_s`` (N, 3): the true b^g
-  held over each increment (it moves when the scenario has a rate random walk).
+- ``segments``: the motion plan; ``meta``: a :class:`~astrosins.telemetry.TelemetryMeta` with every
+  field set (clocks, seed, epoch, the true b^g, m, Δ, the sensor noise, the heads, and
+  ``bias_truth_rad_s`` (N, 3): the true b^g held over each increment, which moves when the scenario
+  has a rate random walk).
 
 Scenario selection: ``None`` or ``"paper"`` → the embedded §9 scenario, ``"agile"`` → the embedded
 agile one (unless a file of that name exists); a :class:`~pathlib.Path` or a ``str`` without a
 newline → a file; a ``str`` with a newline → TOML text. ``seed`` replaces ``scenario.seed``;
 ``overrides`` maps dotted keys (``"gyro.bias_arcsec_s"``, ``"segment[1].peak_rate_deg_s"``,
 ``"star.head[0].cross_boresight_noise_arcsec"``) to values (numbers, booleans, strings, lists).
-The effective scenario is in ``meta["scenario"]``.
+The effective scenario is in ``meta.scenario``.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import json
 import math
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -37,8 +38,8 @@ from numpy.typing import ArrayLike
 
 from astrosins import _native, io
 from astrosins import _toml as tomllib
-from astrosins.telemetry import GyroData, Segment, StarData, Telemetry, TruthData
-from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD
+from astrosins.telemetry import GyroData, Segment, StarData, Telemetry, TelemetryMeta, TruthData
+from astrosins.units import DEG_PER_RAD
 
 __all__ = [
     "EMBEDDED_SCENARIOS",
@@ -181,9 +182,13 @@ def simulate(
         StarData.from_arrays(star_t, d["head_q"][h], d["head_valid"][h], np.full(len(star_t), h))
         for h in range(d["head_q"].shape[0])
     ]
-    meta: dict[str, Any] = dict(d["meta"])
-    meta["heads"] = d["heads"]
-    meta["bias_truth_rad_s"] = d["gyro_bias"]
+    native_meta: dict[str, Any] = dict(d["meta"])
+    scenario_text = str(native_meta.pop("scenario"))
+    meta = replace(
+        TelemetryMeta.from_json({**native_meta, "heads": d["heads"]}, "simulator metadata"),
+        scenario=scenario_text,
+        bias_truth_rad_s=d["gyro_bias"],
+    )
     return Telemetry(
         gyro=GyroData(d["gyro_t"], d["gyro_dtheta"]),
         star=star,
@@ -238,11 +243,8 @@ BIAS_COLUMNS = ("t", "bx", "by", "bz")
 
 
 def _meta_json(tel: Telemetry) -> dict[str, Any]:
-    m = {k: v for k, v in tel.meta.items() if k not in ("scenario", "bias_truth_rad_s")}
-    # Recorded (flight) telemetry has no simulated bias or misalignment: those keys are then left out.
-    for src, dst in (("bias_rad_s", "bias_arcsec_s"), ("misalignment_rad", "misalignment_arcsec")):
-        if src in tel.meta:
-            m[dst] = [x * ARCSEC_PER_RAD for x in tel.meta[src]]
+    # Recorded (flight) telemetry leaves the simulation fields unset: they are then left out.
+    m = tel.meta.to_json()
     m["segments"] = [{"name": s.name, "kind": s.kind, "t0_s": s.t0, "t1_s": s.t1} for s in tel.segments]
     return m
 
@@ -265,11 +267,11 @@ def write_telemetry(tel: Telemetry, out: str | os.PathLike[str], fmt: str = "csv
         if tel.truth is not None:
             names.append(f"truth.{fmt}")
             io.write_truth(tmp / names[-1], tel.truth)
-        if "bias_truth_rad_s" in tel.meta:
+        if tel.meta.bias_truth_rad_s is not None:
             names.append(f"bias_truth.{fmt}")
-            bias = np.column_stack([tel.gyro.t, tel.meta["bias_truth_rad_s"]])
+            bias = np.column_stack([tel.gyro.t, tel.meta.bias_truth_rad_s])
             io.write_table(tmp / names[-1], BIAS_COLUMNS, bias)
-        (tmp / "scenario.toml").write_text(tel.meta.get("scenario", ""), encoding="utf-8")
+        (tmp / "scenario.toml").write_text(tel.meta.scenario or "", encoding="utf-8")
         (tmp / "meta.json").write_text(json.dumps(_meta_json(tel), indent=2) + "\n", encoding="utf-8")
         names += ["scenario.toml", "meta.json"]
     return [out / n for n in names]
@@ -294,16 +296,12 @@ def read_telemetry(directory: str | os.PathLike[str]) -> Telemetry:
     heads: list[StarData] = []
     while (p := find(f"star_head{len(heads)}")) is not None:
         heads.append(io.read_star(p))
-    meta: dict[str, Any] = {}
+    meta = TelemetryMeta()
     segments: list[Segment] = []
     if (d / "meta.json").exists():
-        try:
-            meta = json.loads((d / "meta.json").read_text())
-        except json.JSONDecodeError as exc:
-            raise io.TelemetryError(f"{d / 'meta.json'}: not valid JSON ({exc})") from None
-        segments = [Segment(x["name"], x["kind"], float(x["t0_s"]), float(x["t1_s"])) for x in meta.pop("segments", [])]
+        meta, segments = _read_meta_json(d / "meta.json")
     if (d / "scenario.toml").exists():
-        meta["scenario"] = (d / "scenario.toml").read_text()
+        meta = replace(meta, scenario=(d / "scenario.toml").read_text())
     return Telemetry(
         io.read_gyro(gyro_path),
         io.read_star(star_path),
@@ -312,3 +310,21 @@ def read_telemetry(directory: str | os.PathLike[str]) -> Telemetry:
         segments,
         meta,
     )
+
+
+def _read_meta_json(path: Path) -> tuple[TelemetryMeta, list[Segment]]:
+    """The metadata and segment plan of a ``meta.json``; errors name the file and the key."""
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise io.TelemetryError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise io.TelemetryError(f"{path}: expected a JSON object at the top level")
+    try:
+        segments = [Segment(x["name"], x["kind"], float(x["t0_s"]), float(x["t1_s"])) for x in doc.pop("segments", [])]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise io.TelemetryError(f"{path}: key 'segments': each needs name, kind, t0_s, t1_s ({exc!r})") from None
+    try:
+        return TelemetryMeta.from_json(doc, str(path)), segments
+    except ValueError as exc:
+        raise io.TelemetryError(str(exc)) from None

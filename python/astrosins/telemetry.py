@@ -2,18 +2,19 @@
 
 All arrays are float64 numpy arrays in SI units; quaternions are scalar first (Hamilton product)
 and give the body (AS) frame relative to the inertial frame. Time ``t`` is in seconds from the
-scenario epoch; the epoch (UTC, ISO 8601) lives in ``meta``.
+scenario epoch; the epoch (UTC, ISO 8601) lives in :attr:`TelemetryMeta.epoch`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from astrosins.units import RAD_PER_ARCSEC
+from astrosins.units import ARCSEC_PER_RAD, RAD_PER_ARCSEC
 
 F64 = NDArray[np.float64]
 
@@ -94,20 +95,190 @@ class Segment:
     t1: float
 
 
+Vec3 = tuple[float, float, float]
+Quat4 = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class HeadMeta:
+    """One star-tracker head of a simulated pass: its name, mounting quaternion of the head frame H
+    relative to B (scalar first, ``v_B = Λ_h ∘ v_H ∘ Λ̃_h``) and 1σ noise across and about its
+    boresight (head z axis) [rad]."""
+
+    name: str
+    mount_quaternion: Quat4
+    cross_boresight_noise_rad: float
+    about_boresight_noise_rad: float
+
+
+@dataclass(frozen=True)
+class TelemetryMeta:
+    """What is known about a pass besides its streams (SI units, names as in DESIGN.md §3).
+
+    Every field may be unset: ``None`` (``heads`` empty) means *not known*. A simulated pass sets
+    them all (:func:`astrosins.simulate.simulate`); recorded (flight) telemetry is
+    ``TelemetryMeta()`` or sets only what it knows, e.g. ``TelemetryMeta(epoch="2026-03-01T12:00:00")``.
+    Functions that need a field (the true bias for a bias error, the simulated noise for
+    :func:`astrosins.config.noise_from_telemetry`) say which one when it is unset.
+
+    ``gyro_noise_rad`` is the 1σ of the increment noise δ_s of eq. (1) per increment; ``star_noise_rad``
+    the 1σ per axis of the combined AS quaternion; ``bias_rad_s`` the true b^g at t = 0 (body axes)
+    and ``bias_truth_rad_s`` (N, 3) the true b^g held over each increment (it moves when the scenario
+    has a rate random walk); ``quantization_rad`` and ``saturation_rad_s`` are None also for a
+    simulated gyro without quantization or saturation; ``scenario`` the effective scenario TOML text.
+    ``extra`` keeps the keys of
+    a ``meta.json`` that this version does not know (written back unchanged)."""
+
+    name: str | None = None
+    description: str | None = None
+    tq_s: float | None = None
+    to_s: float | None = None
+    tp_s: float | None = None
+    duration_s: float | None = None
+    seed: int | None = None
+    epoch: str | None = None
+    bias_rad_s: Vec3 | None = None
+    scale_error: float | None = None
+    misalignment_rad: Vec3 | None = None
+    misalignment_quaternion: Quat4 | None = None
+    gyro_noise_rad: float | None = None
+    rrw_rad_s_rt_s: float | None = None
+    quantization_rad: float | None = None
+    saturation_rad_s: float | None = None
+    star_noise_rad: float | None = None
+    initial_quaternion: Quat4 | None = None
+    blend_s: float | None = None
+    heads: tuple[HeadMeta, ...] = ()
+    scenario: str | None = field(default=None, repr=False)
+    bias_truth_rad_s: F64 | None = field(default=None, compare=False, repr=False)
+    extra: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    @property
+    def has_sensor_noise(self) -> bool:
+        """True when the pass says the noise it was generated with (Tq, increment and AS noise)."""
+        return None not in (self.tq_s, self.gyro_noise_rad, self.star_noise_rad)
+
+    def require(self, *names: str, what: str) -> None:
+        """Raises ``ValueError`` naming the unset fields among ``names`` that ``what`` needs."""
+        unset = [n for n in names if getattr(self, n) is None]
+        if unset:
+            raise ValueError(
+                f"{what} needs the telemetry metadata {', '.join(unset)} (known for simulated passes; "
+                "unset for recorded telemetry)"
+            )
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``meta.json`` object (DESIGN.md §3): the set fields except ``scenario`` (its own file)
+        and ``bias_truth_rad_s`` (``bias_truth.csv``), plus ``bias_arcsec_s`` and
+        ``misalignment_arcsec`` for a human reader (derived: not read back)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in _NOT_IN_JSON or v is None:
+                continue
+            if f.name == "heads":
+                out["heads"] = [
+                    {
+                        "name": h.name,
+                        "mount_quaternion": list(h.mount_quaternion),
+                        "cross_boresight_noise_rad": h.cross_boresight_noise_rad,
+                        "about_boresight_noise_rad": h.about_boresight_noise_rad,
+                    }
+                    for h in v
+                ]
+            else:
+                out[f.name] = list(v) if isinstance(v, tuple) else v
+        for src, dst in _DERIVED_ARCSEC.items():
+            vec = getattr(self, src)
+            if vec is not None:
+                out[dst] = [x * ARCSEC_PER_RAD for x in vec]
+        out.update(self.extra)
+        return out
+
+    @staticmethod
+    def from_json(doc: Mapping[str, Any], where: str = "meta.json") -> TelemetryMeta:
+        """From a ``meta.json`` object (:meth:`to_json`, or written by hand with any subset of the
+        keys). A value of the wrong type is a ``ValueError`` naming ``where`` and the key; the derived
+        arcsec keys are ignored; unknown keys go to ``extra``."""
+        known = {f.name: f for f in fields(TelemetryMeta)}
+        kw: dict[str, Any] = {}
+        extra: dict[str, Any] = {}
+        for key, value in doc.items():
+            if key in _DERIVED_ARCSEC.values():
+                continue
+            if key not in known or key in _NOT_IN_JSON:
+                extra[key] = value
+            elif value is not None:
+                kw[key] = _parse_meta_value(where, key, value)
+        return TelemetryMeta(**kw, extra=extra)
+
+
+# Kept out of meta.json: the scenario text and the per-increment bias have files of their own.
+_NOT_IN_JSON = ("scenario", "bias_truth_rad_s", "extra")
+_DERIVED_ARCSEC = {"bias_rad_s": "bias_arcsec_s", "misalignment_rad": "misalignment_arcsec"}
+_META_VECTORS = {"bias_rad_s": 3, "misalignment_rad": 3, "misalignment_quaternion": 4, "initial_quaternion": 4}
+_META_TEXT = ("name", "description", "epoch")
+
+
+def _meta_number(where: str, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"{where}: key {key!r}: expected a number, got {value!r}")
+    return float(value)
+
+
+def _parse_meta_value(where: str, key: str, value: Any) -> Any:
+    if key in _META_TEXT:
+        if not isinstance(value, str):
+            raise ValueError(f"{where}: key {key!r}: expected a string, got {value!r}")
+        return value
+    if key == "seed":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{where}: key 'seed': expected an integer, got {value!r}")
+        return value
+    if key in _META_VECTORS:
+        n = _META_VECTORS[key]
+        if not isinstance(value, list | tuple) or len(value) != n:
+            raise ValueError(f"{where}: key {key!r}: expected a list of {n} numbers, got {value!r}")
+        return tuple(_meta_number(where, f"{key}[{i}]", x) for i, x in enumerate(value))
+    if key == "heads":
+        return _parse_heads(where, value)
+    return _meta_number(where, key, value)
+
+
+def _parse_heads(where: str, value: Any) -> tuple[HeadMeta, ...]:
+    head_keys = {f.name for f in fields(HeadMeta)}
+    if not isinstance(value, list):
+        raise ValueError(f"{where}: key 'heads': expected a list of head objects, got {value!r}")
+    out = []
+    for i, h in enumerate(value):
+        w = f"heads[{i}]"
+        if not isinstance(h, dict) or set(h) != head_keys:
+            raise ValueError(f"{where}: key {w!r}: expected an object with keys {', '.join(sorted(head_keys))}")
+        q = h["mount_quaternion"]
+        if not isinstance(q, list | tuple) or len(q) != 4:
+            raise ValueError(f"{where}: key '{w}.mount_quaternion': expected a list of 4 numbers, got {q!r}")
+        out.append(
+            HeadMeta(
+                str(h["name"]),
+                tuple(_meta_number(where, f"{w}.mount_quaternion", x) for x in q),  # type: ignore[arg-type]
+                _meta_number(where, f"{w}.cross_boresight_noise_rad", h["cross_boresight_noise_rad"]),
+                _meta_number(where, f"{w}.about_boresight_noise_rad", h["about_boresight_noise_rad"]),
+            )
+        )
+    return tuple(out)
+
+
 @dataclass
 class Telemetry:
-    """Everything one simulated (or recorded) pass holds. ``truth`` is None for flight data.
-
-    ``meta`` keys (simulation): ``tq_s``, ``to_s``, ``seed``, ``epoch``, ``bias_rad_s`` (3),
-    ``scale_error``, ``misalignment_rad`` (3), ``gyro_noise_rad`` (per increment),
-    ``star_noise_rad`` (1σ per axis of the combined AS), ``scenario`` (the TOML text)."""
+    """Everything one simulated (or recorded) pass holds. ``truth`` is None for flight data;
+    ``meta`` (:class:`TelemetryMeta`) says what is known about the pass — all unset by default."""
 
     gyro: GyroData
     star: StarData
     truth: TruthData | None = None
     star_heads: list[StarData] = field(default_factory=list)
     segments: list[Segment] = field(default_factory=list)
-    meta: dict[str, Any] = field(default_factory=dict)
+    meta: TelemetryMeta = field(default_factory=TelemetryMeta)
 
 
 @dataclass(frozen=True)
