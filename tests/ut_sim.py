@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 from astrosins import attitude
 from astrosins.cli import app
 from astrosins.simulate import (
+    EMBEDDED_SCENARIOS,
     ScenarioError,
     default_scenario_text,
     scenario_text,
@@ -92,8 +93,17 @@ def test_default_text_is_the_shipped_file() -> None:
     text = default_scenario_text()
     assert "[scenario]" in text and 'name = "paper-section-9"' in text
     assert scenario_text("agile") != text
-    with pytest.raises(ScenarioError):
+    with pytest.raises(ScenarioError, match="paper"):
         scenario_text("nope")
+
+
+def test_embedded_scenarios_are_the_sim_crates_files() -> None:
+    # One copy, compiled into the native module (an installed wheel has no source tree).
+    folder = Path(__file__).resolve().parents[1] / "crates" / "astrosins-sim" / "scenarios"
+    assert EMBEDDED_SCENARIOS == ("paper", "agile")
+    assert sorted(p.stem for p in folder.glob("*.toml")) == sorted(EMBEDDED_SCENARIOS)
+    for name in EMBEDDED_SCENARIOS:
+        assert scenario_text(name) == (folder / f"{name}.toml").read_text(encoding="utf-8")
 
 
 def test_seed_and_overrides(paper: Telemetry) -> None:

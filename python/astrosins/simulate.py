@@ -29,7 +29,6 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -53,8 +52,9 @@ __all__ = [
     "write_telemetry",
 ]
 
-#: Scenarios shipped inside the package (``python/astrosins/scenarios/<name>.toml``).
-EMBEDDED_SCENARIOS = ("paper", "agile")
+#: Scenarios embedded in the native module (``crates/astrosins-sim/scenarios/<name>.toml``, read by
+#: the Rust simulator and, through the bindings, here: one copy, present in every installed wheel).
+EMBEDDED_SCENARIOS: tuple[str, ...] = tuple(_native.embedded_scenario_names())
 
 ScenarioLike = str | os.PathLike[str] | None
 
@@ -71,7 +71,7 @@ def scenario_text(name: str) -> str:
     """The TOML text of an embedded scenario (``"paper"`` or ``"agile"``)."""
     if name not in EMBEDDED_SCENARIOS:
         raise ScenarioError(f"no embedded scenario {name!r}; choose one of {EMBEDDED_SCENARIOS}")
-    return resources.files("astrosins").joinpath("scenarios").joinpath(f"{name}.toml").read_text(encoding="utf-8")
+    return _native.embedded_scenario(name)
 
 
 def default_scenario_text() -> str:

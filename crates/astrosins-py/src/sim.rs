@@ -156,7 +156,27 @@ fn sim_truth_at<'py>(
     Ok((q.into_pyarray(py), w.into_pyarray(py)))
 }
 
+/// The scenarios embedded in the simulator (`crates/astrosins-sim/scenarios/`), by name.
+const EMBEDDED: [(&str, &str); 2] =
+    [("paper", astrosins_sim::PAPER_SCENARIO), ("agile", astrosins_sim::AGILE_SCENARIO)];
+
+/// The names of the embedded scenarios, the default (the paper's §9) first.
+#[pyfunction]
+fn embedded_scenario_names() -> Vec<&'static str> {
+    EMBEDDED.iter().map(|(n, _)| *n).collect()
+}
+
+/// The TOML text of an embedded scenario; `ValueError` naming the choices for another name.
+#[pyfunction]
+fn embedded_scenario(name: &str) -> PyResult<&'static str> {
+    EMBEDDED.iter().find(|(n, _)| *n == name).map(|(_, text)| *text).ok_or_else(|| {
+        PyValueError::new_err(format!("no embedded scenario {name:?}; choose one of {:?}", embedded_scenario_names()))
+    })
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(embedded_scenario_names, m)?)?;
+    m.add_function(wrap_pyfunction!(embedded_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sim_validate, m)?)?;
     m.add_function(wrap_pyfunction!(sim_run, m)?)?;
     m.add_function(wrap_pyfunction!(sim_truth_at, m)?)?;

@@ -31,10 +31,10 @@ pub use truth::TruthGrid;
 
 use astrosins_core::math::{Quat, Vec3};
 
-/// The paper's §9 scenario (the embedded default; the same file ships in the Python package).
-pub const PAPER_SCENARIO: &str = include_str!("../../../python/astrosins/scenarios/paper.toml");
+/// The paper's §9 scenario (the embedded default; Python reads it through the bindings).
+pub const PAPER_SCENARIO: &str = include_str!("../scenarios/paper.toml");
 /// An agile scenario with other b, m, Δ, motion and a 64 Hz gyro.
-pub const AGILE_SCENARIO: &str = include_str!("../../../python/astrosins/scenarios/agile.toml");
+pub const AGILE_SCENARIO: &str = include_str!("../scenarios/agile.toml");
 
 /// Truth samples.
 #[derive(Debug, Clone, Default)]
