@@ -1,5 +1,8 @@
 # Type stubs of the private native module (crates/astrosins-py). Checked by `make stubtest`.
 # Quaternions (N, 4) scalar first, Hamilton product; vectors (N, 3); SI units.
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -23,6 +26,8 @@ def attitude_error(q_ref: NDArray[np.float64], q_est: NDArray[np.float64]) -> ND
 def error_vector(q_est: NDArray[np.float64], q_meas: NDArray[np.float64]) -> NDArray[np.float64]: ...
 
 # --- sim (crates/astrosins-py/src/sim.rs) ---
+def embedded_scenario_names() -> list[str]: ...
+def embedded_scenario(name: str) -> str: ...
 def sim_validate(text: str, seed: int | None = None, overrides: list[tuple[str, str]] = ...) -> str: ...
 def sim_run(text: str, seed: int | None = None, overrides: list[tuple[str, str]] = ...) -> dict[str, object]: ...
 def sim_truth_at(
@@ -30,6 +35,7 @@ def sim_truth_at(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
 # --- sins (crates/astrosins-py/src/sins.rs) ---
+def sins_defaults() -> dict[str, Any]: ...
 def savgol_coeffs(window: int, order: int, deriv: int = 0, pos: int | None = None) -> NDArray[np.float64]: ...
 def sins_run(
     gyro_t: NDArray[np.float64],
@@ -64,8 +70,8 @@ def sins_run(
     misalignment_rad: list[float],
     mode: str,
     quat_norm_tol: float,
-    covariance: str = "per_axis",
-    gap_update_chi2: float = ...,
+    covariance: str,
+    gap_update_chi2: float,
 ) -> tuple[
     NDArray[np.float64],
     NDArray[np.float64],
@@ -77,11 +83,10 @@ def sins_run(
 ]: ...
 
 # --- baselines (crates/astrosins-py/src/baselines.rs) ---
-from collections.abc import Sequence  # noqa: E402
-from typing import Any  # noqa: E402
 
 CHI2_3DOF_999: float
 
+def mekf_defaults() -> dict[str, Any]: ...
 def mekf_run(
     t_gyro: NDArray[np.float64],
     dtheta: NDArray[np.float64],
@@ -102,8 +107,8 @@ def mekf_run(
     misalignment_rad: Sequence[float],
     coning_correction: bool,
     max_consecutive_rejections: int,
-    max_update_rate_rad_s: float = ...,
-    star_rate_noise_gain_per_deg_s: float = 0.0,
+    max_update_rate_rad_s: float,
+    star_rate_noise_gain_per_deg_s: float,
     q0: Sequence[float] | None = None,
     smooth: bool = False,
 ) -> dict[str, Any]: ...

@@ -27,10 +27,15 @@ from astrosins.telemetry import (
     StarData,
     TelemetryMeta,
 )
-from astrosins.units import ARCSEC_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG
+from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG, from_si
 
 #: Chi-square(3) 99.9 % quantile, the default NIS gate (scipy.stats.chi2.ppf(0.999, 3)).
 CHI2_3DOF_999: float = float(_native.CHI2_3DOF_999)
+#: ``MekfConfig::paper_default()`` of the Rust core (SI units, Rust field names): the one source of
+#: the defaults of :class:`MekfConfig`, hence of the TOML ``[mekf]`` table (tests/ut_defaults.py).
+CORE_DEFAULTS: dict[str, Any] = dict(_native.mekf_defaults())
+#: A head's default noise: the combined AS noise of the paper's scenario, on every axis.
+DEFAULT_HEAD_NOISE_ARCSEC = from_si(SensorNoise.paper_default().star_noise_rad, ARCSEC_PER_RAD)
 #: Consecutive gyro rows more than this many Tq apart are a gap (lost increments): refused.
 GYRO_GAP_FACTOR = 1.5
 #: Estimate rows fall on multiples of Tp of the gyro clock: a row is kept when within this of k·Tp.
@@ -68,7 +73,7 @@ class HeadNoise:
     v_B = Λ_h ∘ v_H ∘ Λ̃_h) and 1σ noise about the head axes [arcsec] (z = boresight, larger)."""
 
     q_bh: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
-    noise_arcsec: tuple[float, float, float] = (0.33, 0.33, 0.33)
+    noise_arcsec: tuple[float, float, float] = (DEFAULT_HEAD_NOISE_ARCSEC,) * 3
 
 
 @dataclass(frozen=True)
@@ -88,16 +93,22 @@ class MekfConfig:
     ``star_rate_noise_gain_per_deg_s`` [1/(°/s)]: AS noise modelled as σ(ω) = σ·(1 + k·|ω̂|[°/s]), the
     simulator's head model (0 = off)."""
 
-    gate_chi2: float = CHI2_3DOF_999
-    initial_attitude_sigma_arcsec: float = 3600.0
-    initial_bias_sigma_arcsec_s: float = 10.0
-    initial_bias_arcsec_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    coning_correction: bool = True
-    max_consecutive_rejections: int = 20
+    gate_chi2: float = CORE_DEFAULTS["gate_chi2"]
+    initial_attitude_sigma_arcsec: float = from_si(CORE_DEFAULTS["initial_attitude_sigma_rad"], ARCSEC_PER_RAD)
+    initial_bias_sigma_arcsec_s: float = from_si(CORE_DEFAULTS["initial_bias_sigma_rad_s"], ARCSEC_PER_RAD)
+    initial_bias_arcsec_s: tuple[float, float, float] = tuple(  # type: ignore[assignment]
+        from_si(x, ARCSEC_PER_RAD) for x in CORE_DEFAULTS["initial_bias_rad_s"]
+    )
+    coning_correction: bool = CORE_DEFAULTS["coning_correction"]
+    max_consecutive_rejections: int = CORE_DEFAULTS["max_consecutive_rejections"]
     output_period_s: float | None = None
     heads: dict[int, HeadNoise] = field(default_factory=dict)
-    max_update_rate_deg_s: float | None = None
-    star_rate_noise_gain_per_deg_s: float = 0.0
+    max_update_rate_deg_s: float | None = (
+        None
+        if math.isinf(CORE_DEFAULTS["max_update_rate_rad_s"])
+        else from_si(CORE_DEFAULTS["max_update_rate_rad_s"], DEG_PER_RAD)
+    )
+    star_rate_noise_gain_per_deg_s: float = CORE_DEFAULTS["star_rate_noise_gain_per_deg_s"]
 
     @staticmethod
     def from_toml(table: dict[str, Any] | None, where: str = "[mekf]") -> MekfConfig:
@@ -179,7 +190,7 @@ def _heads_from_toml(value: Any, where: str) -> dict[int, HeadNoise]:
         q = _floats(w, "q_bh", t.get("q_bh", [1.0, 0.0, 0.0, 0.0]), 4)
         if abs(math.sqrt(sum(x * x for x in q)) - 1.0) > 1e-6:
             raise ValueError(f"{w}: q_bh = {list(q)} is not a unit quaternion")
-        s = _floats(w, "noise_arcsec", t.get("noise_arcsec", [0.33, 0.33, 0.33]), 3)
+        s = _floats(w, "noise_arcsec", t.get("noise_arcsec", [DEFAULT_HEAD_NOISE_ARCSEC] * 3), 3)
         if not all(x > 0 for x in s):
             raise ValueError(f"{w}: noise_arcsec = {list(s)} must be > 0")
         out[idx] = HeadNoise(q, s)  # type: ignore[arg-type]

@@ -21,49 +21,62 @@ from numpy.typing import ArrayLike
 from astrosins import _native
 from astrosins import _toml as tomllib
 from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
-from astrosins.units import RAD_PER_ARCSEC, RAD_PER_DEG
+from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG, from_si
+
+#: ``SinsConfig::default()`` of the Rust core (SI units, Rust field names): the one source of the
+#: defaults of :class:`SinsConfig`, hence of the TOML ``[sins]`` table (tests/ut_defaults.py).
+CORE_DEFAULTS: dict[str, Any] = dict(_native.sins_defaults())
+#: The paper's stationary observer gains, used with ``gains = "constant"`` (Python only: the core's
+#: gain schedule has no default constant pair).
+PAPER_G1 = 0.1
+PAPER_G2_PER_S = 0.004
+#: The AS period without star data: the core's To.
+DEFAULT_TO_S: float = float(CORE_DEFAULTS["to_s"])
 
 
 @dataclass(frozen=True)
 class SinsConfig:
-    """Configuration of the SINS estimator (units in the names; defaults in docs/sins.md).
+    """Configuration of the SINS estimator (units in the names; defaults in docs/sins.md, taken from
+    the Rust core's ``SinsConfig::default()``, :data:`CORE_DEFAULTS`).
 
     ``tq_s`` None takes the gyro sampling period from the data (median spacing); ``to_s`` None the
     AS period from the star data (median spacing of the valid samples, rounded to a multiple of Tq),
-    0.25 s without star data; ``tp_s`` None outputs at To. To/Tq must be a multiple of 4 (8 at 32 Hz,
-    16 at 64 Hz) and Tp a multiple of Tq with Tq < Tp ≤ To. ``gains`` is ``"kalman"`` (schedule from
-    the sensor noise) or ``"constant"`` (the paper's stationary observer with ``g1`` and
-    ``g2_per_s``). ``mode`` is ``"smoothed"`` (zero-phase, latency h·Tq + 2·To) or ``"realtime"``
+    :data:`DEFAULT_TO_S` without star data; ``tp_s`` None outputs at To. To/Tq must be a multiple of
+    4 (8 at 32 Hz, 16 at 64 Hz) and Tp a multiple of Tq with Tq < Tp ≤ To. ``gains`` is ``"kalman"``
+    (schedule from the sensor noise) or ``"constant"`` (the paper's stationary observer with ``g1``
+    and ``g2_per_s``). ``mode`` is ``"smoothed"`` (zero-phase, latency h·Tq + 2·To) or ``"realtime"``
     (causal, latency 0). ``covariance`` is ``"coupled"`` (default: the Kalman gains come from the
     6-state attitude/bias covariance with the body-rate transition, and the first AS sample after a
     gap is a Kalman update when its NIS is ≤ ``gap_update_chi2``, default 16.27 = χ²(3) 99.9 %; the
     MEKF-equivalent observer — docs/sins.md) or ``"per_axis"`` (the per-axis 2-state recursion,
     attitude reset after each gap: more tolerant of calibration residuals, less accurate in bias);
-    constant gains always use the per-axis model. ``sg_window`` None
-    picks the odd window closest to 0.5 s (17 at 32 Hz, 33 at 64 Hz; see docs/sins.md)."""
+    constant gains always use the per-axis model. ``sg_window`` None picks the odd window closest
+    to 0.5 s (17 at 32 Hz — the core's default — and 33 at 64 Hz; see docs/sins.md)."""
 
     tq_s: float | None = None
     to_s: float | None = None
     tp_s: float | None = None
     sg_window: int | None = None
-    sg_order: int = 3
-    sg_in_integration: bool = False
-    dp5_substeps: int = 1
-    gains: str = "kalman"
-    g1: float = 0.1
-    g2_per_s: float = 0.004
-    rate_threshold_deg_s: float = 0.5
-    gap_reset_s: float = 2.0
-    forecast_window_s: float = 20.0
-    forecast_z: float = 3.0
-    gate_sigma: float = 5.0
-    initial_bias_arcsec_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    initial_bias_sigma_arcsec_s: float = 5.0
-    initial_attitude_sigma_arcsec: float = 10.0
-    mode: str = "smoothed"
-    quat_norm_tol: float = 1e-3
-    covariance: str = "coupled"
-    gap_update_chi2: float = 16.27
+    sg_order: int = CORE_DEFAULTS["sg_order"]
+    sg_in_integration: bool = CORE_DEFAULTS["sg_in_integration"]
+    dp5_substeps: int = CORE_DEFAULTS["dp5_substeps"]
+    gains: str = CORE_DEFAULTS["gains"]
+    g1: float = PAPER_G1
+    g2_per_s: float = PAPER_G2_PER_S
+    rate_threshold_deg_s: float = from_si(CORE_DEFAULTS["rate_threshold_rad_s"], DEG_PER_RAD)
+    gap_reset_s: float = CORE_DEFAULTS["gap_reset_s"]
+    forecast_window_s: float = CORE_DEFAULTS["forecast_window_s"]
+    forecast_z: float = CORE_DEFAULTS["forecast_z"]
+    gate_sigma: float = CORE_DEFAULTS["gate_sigma"]
+    initial_bias_arcsec_s: tuple[float, float, float] = tuple(  # type: ignore[assignment]
+        from_si(x, ARCSEC_PER_RAD) for x in CORE_DEFAULTS["initial_bias_rad_s"]
+    )
+    initial_bias_sigma_arcsec_s: float = from_si(CORE_DEFAULTS["initial_bias_sigma_rad_s"], ARCSEC_PER_RAD)
+    initial_attitude_sigma_arcsec: float = from_si(CORE_DEFAULTS["initial_attitude_sigma_rad"], ARCSEC_PER_RAD)
+    mode: str = CORE_DEFAULTS["mode"]
+    quat_norm_tol: float = CORE_DEFAULTS["quat_norm_tol"]
+    covariance: str = CORE_DEFAULTS["covariance"]
+    gap_update_chi2: float = CORE_DEFAULTS["gap_update_chi2"]
 
     @staticmethod
     def from_toml(source: str | Path | Mapping[str, Any]) -> SinsConfig:
@@ -115,11 +128,9 @@ def default_sg_window(tq_s: float) -> int:
     return max(5, min(33, w))
 
 
-DEFAULT_TO_S = 0.25
-
-
 def infer_to_s(star: StarData | None, tq_s: float) -> float:
-    """The AS period: median spacing of the valid star samples as a multiple of Tq (0.25 s without)."""
+    """The AS period: median spacing of the valid star samples as a multiple of Tq
+    (:data:`DEFAULT_TO_S` without)."""
     if star is None:
         return DEFAULT_TO_S
     t = np.asarray(star.t, dtype=np.float64)[np.asarray(star.valid, dtype=bool)]

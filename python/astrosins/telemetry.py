@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from astrosins.units import ARCSEC_PER_RAD, RAD_PER_ARCSEC
+from astrosins import _native
+from astrosins.units import ARCSEC_PER_RAD
 
 F64 = NDArray[np.float64]
 
@@ -307,6 +308,7 @@ class SensorNoise:
     @staticmethod
     def paper_default() -> SensorNoise:
         """The reference scenario: 0.013″ per 1/32 s increment (DESIGN §7), 0.33″ AS noise, a slow
-        bias drift allowance of 1e-4 ″/s/√s."""
-        arcsec = RAD_PER_ARCSEC
-        return SensorNoise(0.013 * arcsec * np.sqrt(32.0), 1e-4 * arcsec, 0.33 * arcsec)
+        bias drift allowance of 1e-4 ″/s/√s — the noise of the Rust core's ``SinsConfig::default()``
+        (``NoiseModel::PAPER``), the one source of the sensor defaults and of the ``[sensors]`` table."""
+        n = _native.sins_defaults()["noise"]
+        return SensorNoise(float(n["arw_rad_rt_s"]), float(n["rrw_rad_s_rt_s"]), float(n["star_noise_rad"]))

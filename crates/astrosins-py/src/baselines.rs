@@ -1,4 +1,4 @@
-//! Bindings of the baselines: MEKF, RTS smoother, analytic bound (issue 4). Thin: the numerics are
+//! Bindings of the baselines: MEKF, RTS smoother, analytic bound. Thin: the numerics are
 //! in `astrosins_core::{correct::mekf, bound}` and `astrosins_calib::smoother`.
 
 use crate::arrays::{check_cols, from_rows, row};
@@ -37,8 +37,8 @@ fn outcome_code(o: Option<UpdateOutcome>) -> i64 {
     t_gyro, dtheta, t_star, q_star, valid, r_star, *, tq_s, arw_rad_rt_s, rrw_rad_s_rt_s,
     star_noise_rad, gate_chi2, initial_attitude_sigma_rad, initial_bias_sigma_rad_s,
     initial_bias_rad_s, scale_error, misalignment_rad, coning_correction,
-    max_consecutive_rejections, max_update_rate_rad_s=f64::INFINITY,
-    star_rate_noise_gain_per_deg_s=0.0, q0=None, smooth=false
+    max_consecutive_rejections, max_update_rate_rad_s,
+    star_rate_noise_gain_per_deg_s, q0=None, smooth=false
 ))]
 #[allow(clippy::too_many_arguments)]
 fn mekf_run<'py>(
@@ -228,8 +228,32 @@ fn head_noise_body<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// `MekfConfig::paper_default()` as a dict (SI units, the Rust field names): the one source of the
+/// MEKF defaults of the Python configuration and the TOML loader.
+#[pyfunction]
+fn mekf_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let c = MekfConfig::paper_default();
+    let d = PyDict::new(py);
+    d.set_item("tq_s", c.tq_s)?;
+    d.set_item("arw_rad_rt_s", c.arw_rad_rt_s)?;
+    d.set_item("rrw_rad_s_rt_s", c.rrw_rad_s_rt_s)?;
+    d.set_item("star_noise_rad", c.star_noise_rad)?;
+    d.set_item("gate_chi2", c.gate_chi2)?;
+    d.set_item("initial_attitude_sigma_rad", c.initial_attitude_sigma_rad)?;
+    d.set_item("initial_bias_sigma_rad_s", c.initial_bias_sigma_rad_s)?;
+    d.set_item("initial_bias_rad_s", c.initial_bias_rad_s.to_vec())?;
+    d.set_item("scale_error", c.calibration.scale_error)?;
+    d.set_item("misalignment_rad", c.calibration.misalignment_rad.to_vec())?;
+    d.set_item("coning_correction", c.coning_correction)?;
+    d.set_item("max_consecutive_rejections", c.max_consecutive_rejections)?;
+    d.set_item("max_update_rate_rad_s", c.max_update_rate_rad_s)?;
+    d.set_item("star_rate_noise_gain_per_deg_s", c.star_rate_noise_gain_per_deg_s)?;
+    Ok(d)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mekf_run, m)?)?;
+    m.add_function(wrap_pyfunction!(mekf_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(farrenkopf, m)?)?;
     m.add_function(wrap_pyfunction!(riccati_steady_state, m)?)?;
     m.add_function(wrap_pyfunction!(head_noise_body, m)?)?;

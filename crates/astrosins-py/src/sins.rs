@@ -1,4 +1,4 @@
-//! Bindings of the SINS estimator (issue 5): thin wrappers over `astrosins_core::sins` and
+//! Bindings of the SINS estimator: thin wrappers over `astrosins_core::sins` and
 //! `astrosins_core::filter::savgol`. The batch loop (interleaving AS samples by time) lives here
 //! because it needs heap vectors; the core stays allocation-free.
 
@@ -29,6 +29,83 @@ fn savgol_coeffs<'py>(
         PyValueError::new_err(format!("savgol_coeffs(window={window}, order={order}, deriv={deriv}, pos={p}): {e:?}"))
     })?;
     Ok(Array1::from_iter(c.iter().take(window).copied()).into_pyarray(py))
+}
+
+/// The names of the enum options as `sins_run` takes them and `sins_defaults` reports them: one
+/// table per option, read both ways.
+const COVARIANCE_NAMES: [(&str, CovarianceModel); 2] =
+    [("per_axis", CovarianceModel::PerAxis), ("coupled", CovarianceModel::Coupled)];
+const MODE_NAMES: [(&str, Mode); 2] = [("smoothed", Mode::Smoothed), ("realtime", Mode::RealTime)];
+
+fn parse_named<T: Copy>(option: &str, names: &[(&'static str, T)], value: &str) -> PyResult<T> {
+    names.iter().find(|(n, _)| *n == value).map(|(_, v)| *v).ok_or_else(|| {
+        let known: Vec<String> = names.iter().map(|(n, _)| format!("'{n}'")).collect();
+        PyValueError::new_err(format!("{option}: expected {}, got {value:?}", known.join(" or ")))
+    })
+}
+
+fn name_of<T: PartialEq>(names: &[(&'static str, T)], value: &T) -> &'static str {
+    names.iter().find(|(_, v)| v == value).map_or("?", |(n, _)| n)
+}
+
+fn parse_covariance(value: &str) -> PyResult<CovarianceModel> {
+    parse_named("covariance", &COVARIANCE_NAMES, value)
+}
+
+fn parse_mode(value: &str) -> PyResult<Mode> {
+    parse_named("mode", &MODE_NAMES, value)
+}
+
+fn parse_gains(value: &str, g1: f64, g2_per_s: f64) -> PyResult<GainSchedule> {
+    match value {
+        "kalman" => Ok(GainSchedule::Kalman),
+        "constant" => Ok(GainSchedule::Constant { g1, g2_per_s }),
+        other => Err(PyValueError::new_err(format!("gains: expected 'kalman' or 'constant', got {other:?}"))),
+    }
+}
+
+/// `SinsConfig::default()` as a dict (SI units, the Rust field names; the enums as `sins_run`
+/// takes them): the one source of the SINS defaults of the Python configuration and the TOML loader.
+#[pyfunction]
+fn sins_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let c = SinsConfig::default();
+    let d = PyDict::new(py);
+    d.set_item("tq_s", c.tq_s)?;
+    d.set_item("to_s", c.to_s)?;
+    d.set_item("tp_s", c.tp_s)?;
+    d.set_item("sg_window", c.sg_window)?;
+    d.set_item("sg_order", c.sg_order)?;
+    d.set_item("sg_in_integration", c.sg_in_integration)?;
+    d.set_item("dp5_substeps", c.dp5_substeps)?;
+    let noise = PyDict::new(py);
+    noise.set_item("arw_rad_rt_s", c.noise.arw_rad_rt_s)?;
+    noise.set_item("rrw_rad_s_rt_s", c.noise.rrw_rad_s_rt_s)?;
+    noise.set_item("star_noise_rad", c.noise.star_noise_rad)?;
+    d.set_item("noise", noise)?;
+    match c.gains {
+        GainSchedule::Kalman => d.set_item("gains", "kalman")?,
+        GainSchedule::Constant { g1, g2_per_s } => {
+            d.set_item("gains", "constant")?;
+            d.set_item("g1", g1)?;
+            d.set_item("g2_per_s", g2_per_s)?;
+        }
+    }
+    d.set_item("covariance", name_of(&COVARIANCE_NAMES, &c.covariance))?;
+    d.set_item("gap_update_chi2", c.gap_update_chi2)?;
+    d.set_item("rate_threshold_rad_s", c.rate_threshold_rad_s)?;
+    d.set_item("gap_reset_s", c.gap_reset_s)?;
+    d.set_item("forecast_window_s", c.forecast_window_s)?;
+    d.set_item("forecast_z", c.forecast_z)?;
+    d.set_item("gate_sigma", c.gate_sigma)?;
+    d.set_item("initial_bias_rad_s", c.initial_bias_rad_s.to_vec())?;
+    d.set_item("initial_bias_sigma_rad_s", c.initial_bias_sigma_rad_s)?;
+    d.set_item("initial_attitude_sigma_rad", c.initial_attitude_sigma_rad)?;
+    d.set_item("initial_quaternion", c.initial_quaternion.map(|q| q.0.to_vec()))?;
+    d.set_item("scale_error", c.calibration.scale_error)?;
+    d.set_item("misalignment_rad", c.calibration.misalignment_rad.to_vec())?;
+    d.set_item("mode", name_of(&MODE_NAMES, &c.mode))?;
+    d.set_item("quat_norm_tol", c.quat_norm_tol)?;
+    Ok(d)
 }
 
 type RunOut<'py> = (
@@ -67,7 +144,7 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     arw_rad_rt_s, rrw_rad_s_rt_s, star_noise_rad, gains, g1, g2_per_s,
     rate_threshold_rad_s, gap_reset_s, forecast_window_s, forecast_z, gate_sigma,
     initial_bias_rad_s, initial_bias_sigma_rad_s, initial_attitude_sigma_rad, initial_quaternion,
-    scale_error, misalignment_rad, mode, quat_norm_tol, covariance = "per_axis", gap_update_chi2 = 16.27
+    scale_error, misalignment_rad, mode, quat_norm_tol, covariance, gap_update_chi2
 ))]
 #[allow(clippy::too_many_arguments)]
 fn sins_run<'py>(
@@ -106,23 +183,9 @@ fn sins_run<'py>(
     covariance: &str,
     gap_update_chi2: f64,
 ) -> PyResult<RunOut<'py>> {
-    let covariance = match covariance {
-        "per_axis" => CovarianceModel::PerAxis,
-        "coupled" => CovarianceModel::Coupled,
-        other => {
-            return Err(PyValueError::new_err(format!("covariance: expected 'per_axis' or 'coupled', got {other:?}")))
-        }
-    };
-    let gains = match gains {
-        "kalman" => GainSchedule::Kalman,
-        "constant" => GainSchedule::Constant { g1, g2_per_s },
-        other => return Err(PyValueError::new_err(format!("gains: expected 'kalman' or 'constant', got {other:?}"))),
-    };
-    let mode = match mode {
-        "smoothed" => Mode::Smoothed,
-        "realtime" => Mode::RealTime,
-        other => return Err(PyValueError::new_err(format!("mode: expected 'smoothed' or 'realtime', got {other:?}"))),
-    };
+    let covariance = parse_covariance(covariance)?;
+    let gains = parse_gains(gains, g1, g2_per_s)?;
+    let mode = parse_mode(mode)?;
     let cfg = SinsConfig {
         tq_s,
         to_s,
@@ -225,6 +288,7 @@ fn sins_run<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(savgol_coeffs, m)?)?;
     m.add_function(wrap_pyfunction!(sins_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sins_defaults, m)?)?;
     Ok(())
 }
 
