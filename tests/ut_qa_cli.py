@@ -50,7 +50,7 @@ def _bad(args: list[str], *needles: str) -> str:
 
 
 def test_outputs_get_the_usual_permissions_not_owner_only(tmp_path: Path) -> None:
-    # mkstemp/mkdtemp create 0600/0700; renamed into place, a colleague could not read the results.
+    # mkstemp/mkdtemp create 0600/0700; renamed into place, another user could not read the results.
     # The telemetry here is "recorded" (no simulation meta): write_telemetry raised KeyError on it.
     g, _ = _files(tmp_path)
     assert stat.S_IMODE(g.stat().st_mode) == io.default_mode()

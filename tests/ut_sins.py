@@ -103,7 +103,7 @@ def test_attitude_and_bias_from_star_data_with_noise() -> None:
     assert est.t[0] == pytest.approx(0.0)
     late = est.t >= 30.0
     bias_err = np.linalg.norm(est.bias[late] - b, axis=1) / np.linalg.norm(b)
-    # Bias within 5 % after 30 s (the goal) on this seed and the next test's other ones.
+    # Bias within 5 % after 30 s (the project's goal; the paper: 60 s) on this seed and the next test's other ones.
     assert bias_err.max() < 0.05
     truth = att.multiply(np.tile(q0, (len(est.t), 1)), att.from_rotvec(np.outer(est.t, w)))
     e_att = np.linalg.norm(att.attitude_error(truth, est.q), axis=1) / arcsec

@@ -1,5 +1,5 @@
-"""Validation of the offline calibration on the simulator (issue 6; source: the paper's §8–9 and
-the goal of the issue). Truth: the simulator's m, Δ, b (``tel.meta``).
+"""Validation of the offline calibration on the simulator (source: the paper's §8–9 and the
+project's accuracy goal below). Truth: the simulator's m, Δ, b (``tel.meta``).
 
 Goal on the paper's scenario: |m̂ − m| ≤ 5 ppm (0.0005 %) and |Δ̂ − Δ| ≤ 1″ per axis on every seed,
 noise-limited with no systematic part. The table with more seeds and sets is
@@ -15,7 +15,7 @@ from astrosins import calibrate as cm
 from astrosins.simulate import simulate
 from astrosins.units import RAD_PER_ARCSEC
 
-# The issue's goal on the paper's scenario.
+# The project's goal on the paper's scenario (50× and 3× finer than the paper's 0.025 % and 3″).
 GOAL_M = 5e-6
 GOAL_DELTA_ARCSEC = 1.0
 # Noise-free: the simulator needs positive noise; 1e-9″ is none. The methods leave ≈1e-11 in m and

@@ -1,5 +1,5 @@
 """Applying the calibration lowers the attitude error of the MEKF and of the SINS on the paper's
-scenario (issue 6, item 4). Truth: the simulator. Two AS modes: available throughout, and switched off during the
+scenario. Truth: the simulator. Two AS modes: available throughout, and switched off during the
 maneuvers (the paper's SINS mode, §7), where an uncalibrated scale error m leaves m × rotation
 angle of error (DESIGN.md §7: hundreds of arcsec)."""
 
@@ -44,7 +44,7 @@ def test_calibration_lowers_the_mekf_attitude_error(seed):
 
 
 def test_cli_calibrate_then_estimate_with_the_calibration(tmp_path):
-    # The command-line path of issue 6 item 4: simulate → calibrate → estimate --calibration.
+    # The command-line path: simulate → calibrate → estimate --calibration.
     from typer.testing import CliRunner
 
     from astrosins import io

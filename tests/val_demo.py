@@ -17,7 +17,7 @@ from astrosins.demo import PAPER, run_demo
 # The paper's own figures are the floor (DESIGN §5): restored by 60 s, ≈1 % RMS, 0.025 %, ≈3″.
 # Per-seed spread of the bias RMS is ±50 % around ≈1 % (docs/accuracy-sins.md), so 2 % guards it.
 BIAS_RMS_PCT_MAX = 2.0
-# Calibration goal of issue 6 on the paper's scenario: 5 ppm in m, 1″ per axis (norm ≤ √3″).
+# The project's calibration goal on the paper's scenario: 5 ppm in m, 1″ per axis (norm ≤ √3″).
 SCALE_ERR_PCT_MAX = 5e-4
 MISALIGN_NORM_ARCSEC_MAX = np.sqrt(3.0)
 

@@ -1,7 +1,7 @@
-"""Validation of the SINS estimator on the simulator (issue 5, DESIGN.md §5/§7): the paper's scenario
+"""Validation of the SINS estimator on the simulator (DESIGN.md §5/§7): the paper's scenario
 and other parameter sets, several seeds each, calibration known.
 
-Goals (issue 5): bias within 5 % of truth by 30 s on every seed (paper: 60 s), bias RMS after 60 s
+The project's goals: bias within 5 % of truth by 30 s on every seed (paper: 60 s), bias RMS after 60 s
 about 1 % (DESIGN §7 at the default gyro noise), attitude RMS on routes near the analytic
 steady-state bound; against the MEKF when it is available: bias RMS ≤ 1.1×, routes ≤ 1.2×.
 """
@@ -36,7 +36,7 @@ SETS = {
     ),
     "agile": ("agile", None),
 }
-# Issue 5's goal: within 5 % by 30 s on every seed.
+# The project's goal: within 5 % by 30 s on every seed (the paper: 60 s).
 SETTLE_GOAL_S = 30.0
 # DESIGN §7: ≈1 % is the optimum at 0.013″ per increment with a constant bias; one 180 s pass has
 # few independent bias samples, so a single seed may reach ~1.5 %; 2 % fails a real degradation
@@ -108,7 +108,7 @@ def test_against_the_mekf_on_the_same_data() -> None:
         )
         rb.append(s["bias_rms_rel_pct"] / m["bias_rms_rel_pct"])
         ra.append(s["att_rms_route_arcsec"] / m["att_rms_route_arcsec"])
-    # Issue 5's goals, on the median over seeds (per-seed ratios of two noisy RMS values scatter).
+    # The project's goals, on the median over seeds (per-seed ratios of two noisy RMS values scatter).
     assert float(np.median(rb)) <= 1.10, rb
     assert float(np.median(ra)) <= 1.20, ra
 

@@ -1,4 +1,4 @@
-"""SINS against the rate-gated MEKF on the same telemetry (issue 5): after convergence the SINS bias
+"""SINS against the rate-gated MEKF on the same telemetry: after convergence the SINS bias
 RMS error must be within 10 % of the MEKF's on every seed. Both use the AS only while |ω̂| ≤ 0.5 °/s,
 the true calibration and the simulated noise, so the comparison isolates the filters."""
 
@@ -12,7 +12,7 @@ from astrosins.config import EstimatorConfig, calibration_from_telemetry, noise_
 from astrosins.simulate import simulate
 
 SEEDS = range(10)
-# Issue 5's goal: SINS bias RMS ≤ 1.10 × the MEKF's on every seed.
+# The project's goal: SINS bias RMS ≤ 1.10 × the MEKF's on every seed.
 MAX_RATIO = 1.10
 COUPLED = {"covariance": "coupled"}  # the default
 PER_AXIS = {"covariance": "per_axis"}
@@ -23,7 +23,7 @@ PER_AXIS = {"covariance": "per_axis"}
 MEDIAN_TOL = 0.02
 # The per-axis observer (the option): measured median 0.99 (20 seeds) / 1.03 (50 seeds), per seed
 # 0.60–1.78 (it resets the attitude after each maneuver, so its bias error is a different
-# realisation from the MEKF's). 10 %: the issue's bound, held by the median though not by every seed.
+# realisation from the MEKF's). 10 %: the goal's bound, held by the median though not by every seed.
 PER_AXIS_MEDIAN_TOL = 0.10
 OTHER = {
     "gyro.bias_arcsec_s": [-2.0, 0.5, 1.5],

@@ -1,4 +1,4 @@
-"""Offline calibration of the gyro scale error m and the IB/AS misalignment Δ (paper §8, issue 6).
+"""Offline calibration of the gyro scale error m and the IB/AS misalignment Δ (paper §8).
 
 Model (paper eq. 1, DESIGN.md §2): ``ω^g_m = (1 − m) S^Δ (ω − b^g)``, ``S^Δ = C(Λ^Δ)ᵀ`` maps AS-frame
 components to gyro-frame components, Δ is the rotation vector of the gyro frame G w.r.t. the AS

@@ -1,4 +1,4 @@
-//! Bindings of the offline calibration (issue 6): `astrosins_calib::alignment`.
+//! Bindings of the offline calibration: `astrosins_calib::alignment`.
 //!
 //! One function, `calibrate_gyro`, returns plain dicts of floats and numpy arrays; the Python
 //! front (`astrosins.calibrate`) turns them into the shared `Calibration` container.
