@@ -1,19 +1,28 @@
 # One place for the commands that developers and CI both run (.ci/run calls `make ci`).
 # `make demo` installs everything into .venv and runs the paper's scenario end to end;
-# `make test` runs every Rust and Python test.
+# `make test` runs every Rust and Python test; `make test-pythons` the Python suite again on the
+# oldest and newest supported Python (CI: `make ci`).
 
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 # The fewest tests each runner must execute: a run that collects fewer fails (never passes silently).
-MIN_RUST_TESTS   ?= 100
-MIN_PYTHON_TESTS ?= 130
+# Kept at ≥ 95 % of the real counts (125 Rust, 261 Python when set): after adding or removing tests,
+# read the counts `make test` prints ("cargo test: N tests passed", "pytest: N tests passed") and set
+# each minimum to ceil(0.95 × N). A skipped or ignored test fails unless tests/allowed_skips.txt
+# lists it with its reason.
+MIN_RUST_TESTS   ?= 119
+MIN_PYTHON_TESTS ?= 248
+# The oldest and newest Python of requires-python (pyproject.toml), found on PATH or in pyenv.
+TEST_PYTHONS ?= 3.10 3.13
 
-.PHONY: help install build demo test test-rust test-python lint fmt nostd stubtest bench bench-python accuracy ci clean
+.PHONY: help install build demo test test-rust test-python test-pythons wheel lint fmt nostd stubtest bench \
+	bench-python accuracy ci clean
 
 help:
 	@echo "make demo      install into $(VENV) and run 'astrosins demo'"
 	@echo "make test      every Rust and Python test"
+	@echo "make test-pythons  the Python suite on Python $(TEST_PYTHONS) from one abi3 wheel"
 	@echo "make lint      cargo fmt --check, clippy -D warnings, ruff, mypy, stubtest, no_std build"
 	@echo "make bench     criterion benchmarks of the Rust stages (make bench-python: Python side by side)"
 	@echo "make accuracy  regenerate the accuracy tables of docs/ (several seeds and parameter sets)"
@@ -41,6 +50,22 @@ test-rust:
 test-python: $(BIN)/activate
 	@test -x $(BIN)/astrosins || $(MAKE) install
 	$(BIN)/python scripts/pytest-counted.py $(MIN_PYTHON_TESTS) tests
+
+# The native module is abi3 (one build for every Python ≥ 3.10): one wheel, a venv per interpreter
+# (.venv-pyX.Y) with the wheel and the `test` extra, the same counted suite in each.
+wheel: $(BIN)/activate
+	rm -rf dist
+	$(BIN)/maturin build --release --out dist
+
+test-pythons: wheel
+	@for v in $(TEST_PYTHONS); do $(MAKE) --no-print-directory test-python-$$v || exit 1; done
+
+test-python-%:
+	@py=$$(scripts/find-python.sh $*) || exit 1; \
+	echo "== Python $* ($$py)"; \
+	$$py -m venv --clear $(VENV)-py$* && \
+	$(VENV)-py$*/bin/pip install --quiet --disable-pip-version-check "$$(ls dist/astrosins-*.whl)[test]" && \
+	$(VENV)-py$*/bin/python scripts/pytest-counted.py $(MIN_PYTHON_TESTS) tests -q
 
 lint: nostd
 	cargo fmt --all --check
@@ -80,8 +105,8 @@ accuracy: $(BIN)/activate
 	$(BIN)/python scripts/accuracy_baselines.py --out docs/accuracy-baselines.md
 	$(BIN)/python scripts/accuracy_calibration.py --out docs/accuracy-calibration.md
 
-ci: install lint test
+ci: install lint test test-pythons
 
 clean:
 	cargo clean
-	rm -rf $(VENV) astrosins-demo
+	rm -rf $(VENV) $(VENV)-py* dist astrosins-demo

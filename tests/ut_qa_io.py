@@ -58,8 +58,9 @@ def test_not_comma_separated_is_said_so(tmp_path: Path, sep: str) -> None:
 
 
 def test_parquet_text_column_names_row_and_column(tmp_path: Path) -> None:
-    pa = pytest.importorskip("pyarrow")
-    pq = pytest.importorskip("pyarrow.parquet")
+    import pyarrow as pa  # a runtime dependency (pyproject.toml); imported here as astrosins.io does
+    import pyarrow.parquet as pq
+
     g = _gyro()
     col = [repr(float(x)) for x in g.dtheta[:, 1]]
     col[6] = "n/a"

@@ -3,7 +3,7 @@ and other parameter sets, several seeds each, calibration known.
 
 The project's goals: bias within 5 % of truth by 30 s on every seed (paper: 60 s), bias RMS after 60 s
 about 1 % (DESIGN §7 at the default gyro noise), attitude RMS on routes near the analytic
-steady-state bound; against the MEKF when it is available: bias RMS ≤ 1.1×, routes ≤ 1.2×.
+steady-state bound; against the MEKF: bias RMS ≤ 1.1×, routes ≤ 1.2×.
 """
 
 from __future__ import annotations
@@ -14,14 +14,12 @@ import numpy as np
 import pytest
 
 from astrosins import attitude as att
-from astrosins import metrics
-
-simulate_mod = pytest.importorskip("astrosins.simulate")
-
-from astrosins.config import calibration_from_telemetry, noise_from_telemetry  # noqa: E402
-from astrosins.sins import SinsConfig, run_sins  # noqa: E402
-from astrosins.telemetry import Telemetry  # noqa: E402
-from astrosins.units import ARCSEC_PER_RAD  # noqa: E402
+from astrosins import baselines, metrics
+from astrosins import simulate as simulate_mod
+from astrosins.config import calibration_from_telemetry, noise_from_telemetry
+from astrosins.sins import SinsConfig, run_sins
+from astrosins.telemetry import Telemetry
+from astrosins.units import ARCSEC_PER_RAD
 
 SEEDS = (1, 2, 3, 4, 5)
 SETS = {
@@ -93,9 +91,6 @@ def test_bias_and_attitude_on_five_seeds(name: str) -> None:
 
 @pytest.mark.slow
 def test_against_the_mekf_on_the_same_data() -> None:
-    baselines = pytest.importorskip("astrosins.baselines")
-    if not hasattr(baselines, "run_mekf"):
-        pytest.skip("MEKF not built yet")
     rb, ra = [], []
     for seed in SEEDS:
         tel = simulate_mod.simulate(None, seed=seed)
