@@ -27,7 +27,17 @@ _LAZY = {
     **dict.fromkeys(("read_calibration_json", "write_calibration_json"), "calibrate"),
     **dict.fromkeys(("EstimatorConfig", "load_config"), "config"),
     **dict.fromkeys(
-        ("GyroData", "StarData", "TruthData", "EstimateData", "Telemetry", "Calibration", "SensorNoise"), "telemetry"
+        (
+            "GyroData",
+            "StarData",
+            "TruthData",
+            "EstimateData",
+            "Telemetry",
+            "TelemetryMeta",
+            "Calibration",
+            "SensorNoise",
+        ),
+        "telemetry",
     ),
     "write_aem": "aem",
     "summary": "metrics",
