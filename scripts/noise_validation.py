@@ -43,12 +43,12 @@ BASE_STAR = {"paper": 0.33, "agile": None}
 def overrides(tel0: Telemetry, scenario: str, star: float | None, gyro: float | None) -> dict[str, object]:
     ov: dict[str, object] = {}
     if star is not None:
-        k = star / (tel0.meta["star_noise_rad"] / A)
-        for i, h in enumerate(tel0.meta["heads"]):
-            ov[f"star.head[{i}].cross_boresight_noise_arcsec"] = h["cross_boresight_noise_rad"] / A * k
-            ov[f"star.head[{i}].about_boresight_noise_arcsec"] = h["about_boresight_noise_rad"] / A * k
+        k = star / (tel0.meta.star_noise_rad / A)
+        for i, h in enumerate(tel0.meta.heads):
+            ov[f"star.head[{i}].cross_boresight_noise_arcsec"] = h.cross_boresight_noise_rad / A * k
+            ov[f"star.head[{i}].about_boresight_noise_arcsec"] = h.about_boresight_noise_rad / A * k
     if gyro is not None:
-        tq = tel0.meta["tq_s"]
+        tq = float(tel0.meta.tq_s or 0.0)
         if scenario == "paper":
             ov["gyro.noise_arcsec_per_increment"] = gyro
         else:
@@ -63,10 +63,10 @@ def star_stream(tel: Telemetry, scenario: str):  # type: ignore[no-untyped-def]
 
 def star_truth(tel: Telemetry, scenario: str) -> dict[int, np.ndarray]:
     if scenario == "paper":
-        return {-1: np.full(3, tel.meta["star_noise_rad"])}
+        return {-1: np.full(3, tel.meta.star_noise_rad)}
     return {
-        i: np.sort([h["cross_boresight_noise_rad"], h["cross_boresight_noise_rad"], h["about_boresight_noise_rad"]])
-        for i, h in enumerate(tel.meta["heads"])
+        i: np.sort([h.cross_boresight_noise_rad, h.cross_boresight_noise_rad, h.about_boresight_noise_rad])
+        for i, h in enumerate(tel.meta.heads)
     }
 
 
@@ -81,7 +81,7 @@ def true_noise(tel: Telemetry) -> SensorNoise:
 
     n = noise_from_telemetry(tel)
     heads = tuple((i, h.q_bh, h.noise_arcsec) for i, h in heads_from_meta(tel.meta).items())
-    gain = max([h.get("rate_noise_gain_per_deg_s", 0.0) for h in tel.meta["heads"]] + [0.0])
+    gain = max([h.rate_noise_gain_per_deg_s for h in tel.meta.heads] + [0.0])
     return replace(n, star_heads=heads, star_rate_noise_gain_per_deg_s=float(gain))
 
 

@@ -88,7 +88,7 @@ def compare(name: str, est: EstimateData, notes: list[str], rows: np.ndarray, ra
 
 def main() -> int:
     tel = simulate.simulate(None, seed=1)
-    demo = replace(sins.run_sins(tel.gyro, tel.star, noise=noise_from_telemetry(tel)), epoch=str(tel.meta["epoch"]))
+    demo = replace(sins.run_sins(tel.gyro, tel.star, noise=noise_from_telemetry(tel)), epoch=str(tel.meta.epoch))
     leap = replace(demo, epoch="2016-12-31T23:58:00Z")
     n = 9
     half = 0.25 * np.pi * np.linspace(0.0, 1.0, n)  # +90° about z in 8 s

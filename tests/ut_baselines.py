@@ -12,10 +12,11 @@ from typer.testing import CliRunner
 
 from astrosins import attitude as att
 from astrosins import baselines as bl
-from astrosins import io
+from astrosins import compare, io
 from astrosins.cli import app
 from astrosins.telemetry import Calibration, SensorNoise, StarData
-from ut_baselines_support import ARCSEC, constant_rate_pass, numpy_mekf
+from astrosins.units import RAD_PER_ARCSEC
+from ut_baselines_support import constant_rate_pass, numpy_mekf
 
 # Closed form vs Riccati fixed point (the brief's figure).
 BOUND_REL_TOL = 1e-9
@@ -26,7 +27,7 @@ STEADY_FROM_S = 30.0
 
 def _noise(tel) -> SensorNoise:  # type: ignore[no-untyped-def]
     m = tel.meta
-    return SensorNoise(m["gyro_noise_rad"] / math.sqrt(m["tq_s"]), 1e-4 * ARCSEC, m["star_noise_rad"])
+    return SensorNoise(m.gyro_noise_rad / math.sqrt(m.tq_s), 1e-4 * RAD_PER_ARCSEC, m.star_noise_rad)
 
 
 def _att_rms_per_axis(est, tel, t_from: float = STEADY_FROM_S) -> float:  # type: ignore[no-untyped-def]
@@ -42,8 +43,8 @@ def _att_rms_per_axis(est, tel, t_from: float = STEADY_FROM_S) -> float:  # type
     [(0.33, 0.02 * 32**0.5, 1e-4, 0.25), (5.0, 1.0, 0.01, 1.0), (1.0, 6.0, 0.1, 0.1)],
 )
 def test_farrenkopf_matches_riccati(sn: float, sv: float, su: float, dt: float) -> None:
-    f = bl.farrenkopf(sn * ARCSEC, sv * ARCSEC, su * ARCSEC, dt)
-    r = bl.riccati_steady_state(sn * ARCSEC, sv * ARCSEC, su * ARCSEC, dt)
+    f = bl.farrenkopf(sn * RAD_PER_ARCSEC, sv * RAD_PER_ARCSEC, su * RAD_PER_ARCSEC, dt)
+    r = bl.riccati_steady_state(sn * RAD_PER_ARCSEC, sv * RAD_PER_ARCSEC, su * RAD_PER_ARCSEC, dt)
     for key in ("attitude_post_rad", "attitude_pre_rad", "attitude_mean_rad", "bias_post_rad_s", "bias_pre_rad_s"):
         assert f[key] == pytest.approx(r[key], rel=BOUND_REL_TOL), key
     assert r["iterations"] > 0
@@ -51,8 +52,8 @@ def test_farrenkopf_matches_riccati(sn: float, sv: float, su: float, dt: float) 
 
 def test_farrenkopf_design_figure_and_errors() -> None:
     # DESIGN §7: ≈0.14″ per axis at 0.02″ per increment (exact: 0.131″ after, 0.151″ before an update).
-    f = bl.farrenkopf(0.33 * ARCSEC, 0.02 * 32**0.5 * ARCSEC, 1e-4 * ARCSEC, 0.25)
-    assert f["attitude_post_rad"] / ARCSEC == pytest.approx(0.14, rel=0.1)
+    f = bl.farrenkopf(0.33 * RAD_PER_ARCSEC, 0.02 * 32**0.5 * RAD_PER_ARCSEC, 1e-4 * RAD_PER_ARCSEC, 0.25)
+    assert f["attitude_post_rad"] / RAD_PER_ARCSEC == pytest.approx(0.14, rel=0.1)
     with pytest.raises(ValueError, match="sigma_n"):
         bl.farrenkopf(0.0, 1.0, 1.0, 1.0)
 
@@ -65,14 +66,14 @@ def test_mekf_on_a_constant_rate_pass_meets_the_bound() -> None:
     est = res.estimate
     assert est.method == "mekf" and est.sigma is not None
     assert len(est) == len(tel.gyro) and est.q.shape == (len(est), 4)
-    bound = bl.bound_for(noise, tel.meta["to_s"])
+    bound = bl.bound_for(noise, tel.meta.to_s)
     # Gyro-rate outputs see the interval-averaged variance.
     rms = _att_rms_per_axis(est, tel)
-    assert rms == pytest.approx(bound["attitude_mean_rad"] / ARCSEC, rel=SINGLE_PASS_REL_TOL)
+    assert rms == pytest.approx(bound["attitude_mean_rad"] / RAD_PER_ARCSEC, rel=SINGLE_PASS_REL_TOL)
     # Its own σ agrees with the bound too (steady state), and the bias is restored.
     late = est.t >= 60.0
     assert np.sqrt(np.mean(est.sigma[late] ** 2)) == pytest.approx(bound["attitude_mean_rad"], rel=0.05)
-    b_err = (est.bias[late] - np.asarray(tel.meta["bias_rad_s"])) / ARCSEC
+    b_err = (est.bias[late] - np.asarray(tel.meta.bias_rad_s)) / RAD_PER_ARCSEC
     assert np.sqrt(np.mean(b_err**2)) < 0.05  # ″/s: σ_b ≈ σ_v/√T ≈ 0.01″/s here
     used = res.nis[res.outcome == "accepted"]
     assert len(used) > 400 and np.mean(used) == pytest.approx(3.0, rel=0.1)
@@ -93,14 +94,14 @@ def test_smoother_beats_the_filter() -> None:
 def test_calibration_is_applied() -> None:
     tel = constant_rate_pass(13, scale_error=2e-3, misalignment_arcsec=(30.0, -20.0, 50.0), omega_deg_s=(0.3, 0.3, 0.2))
     noise = _noise(tel)
-    cal = Calibration(2e-3, tuple(np.asarray(tel.meta["misalignment_rad"])))  # type: ignore[arg-type]
+    cal = Calibration(2e-3, tuple(np.asarray(tel.meta.misalignment_rad)))  # type: ignore[arg-type]
     good = bl.run_mekf(tel.gyro, tel.star, noise=noise, calibration=cal)
     raw = bl.run_mekf(tel.gyro, tel.star, noise=noise)
-    b_true = np.asarray(tel.meta["bias_rad_s"])
+    b_true = np.asarray(tel.meta.bias_rad_s)
     late = good.t >= 60.0
     # Uncalibrated, b̂ absorbs (m I + [Δ×]) ω ≈ 2e-3 × 1600″/s ≈ 3″/s (DESIGN §7's trap).
-    assert np.max(np.abs(good.bias[late] - b_true)) / ARCSEC < 0.1
-    assert np.max(np.abs(raw.bias[late] - b_true)) / ARCSEC > 1.0
+    assert np.max(np.abs(good.bias[late] - b_true)) / RAD_PER_ARCSEC < 0.1
+    assert np.max(np.abs(raw.bias[late] - b_true)) / RAD_PER_ARCSEC > 1.0
 
 
 def test_output_period_and_invalid_samples() -> None:
@@ -135,7 +136,7 @@ def test_per_head_noise_keeps_the_filter_consistent() -> None:
 
     e = metrics.errors(res.estimate, tel.truth).attitude_arcsec[res.estimate.t > 30.0]
     assert res.estimate.sigma is not None
-    s = res.estimate.sigma[res.estimate.t > 30.0] / ARCSEC
+    s = res.estimate.sigma[res.estimate.t > 30.0] / RAD_PER_ARCSEC
     assert np.sqrt(np.mean(e[:, 0] ** 2)) > 2.0 * np.sqrt(np.mean(e[:, 1] ** 2))
     assert np.mean(s[:, 0]) > 2.0 * np.mean(s[:, 1])
 
@@ -168,7 +169,7 @@ def test_compare_rows_for_every_available_method() -> None:
     tel = constant_rate_pass(16, duration_s=90.0)
     from astrosins.config import EstimatorConfig
 
-    rows = bl.compare(tel, config=EstimatorConfig(noise=_noise(tel)), methods=["mekf", "smoother"])
+    rows = compare.compare(tel, config=EstimatorConfig(noise=_noise(tel)), methods=["mekf", "smoother"])
     assert [r["method"] for r in rows] == ["mekf", "smoother", "bound"]
     bound = rows.pop()
     # The filter sits at the optimum (its start-up transient inflates the whole-pass RMS a little).
@@ -178,7 +179,6 @@ def test_compare_rows_for_every_available_method() -> None:
         assert math.isnan(r["att_rms_maneuver_arcsec"])  # no maneuver on this pass
         assert r["bias_rms_rel_pct"] < 5.0
     assert rows[1]["att_rms_route_arcsec"] < rows[0]["att_rms_route_arcsec"]
-    assert "mekf" in bl.available_methods() and "smoother" in bl.available_methods()
 
 
 def test_cli_estimate_and_compare(tmp_path: Path) -> None:
@@ -194,7 +194,7 @@ def test_cli_estimate_and_compare(tmp_path: Path) -> None:
         assert r.exit_code == 0, r.output
         est = io.read_estimate(out)
         # Rows on multiples of Tp, by default the SINS's (To): DESIGN.md §3.
-        to_s = tel.meta["to_s"]
+        to_s = tel.meta.to_s
         assert np.allclose(est.t / to_s, np.round(est.t / to_s), atol=1e-9)
         assert len(est) == round(float(tel.gyro.t[-1]) / to_s)
         assert _att_rms_per_axis(est, tel, 20.0) < 0.5
@@ -215,7 +215,7 @@ def test_core_matches_an_independent_numpy_mekf() -> None:
     est = bl.run_mekf(tel.gyro, tel.star, cfg, noise=noise, calibration=cal, output_period_s=tel.gyro.tq_s)
     q_np = numpy_mekf(tel, noise, cal)
     # Both round at ≈1e-16 per step over 640 steps: 1e-9″ leaves a wide margin, far below any effect.
-    assert np.max(np.linalg.norm(att.attitude_error(q_np, est.q), axis=1)) / ARCSEC < 1e-9
+    assert np.max(np.linalg.norm(att.attitude_error(q_np, est.q), axis=1)) / RAD_PER_ARCSEC < 1e-9
 
 
 def test_cli_compare_on_a_simulated_directory(tmp_path: Path) -> None:
@@ -224,9 +224,9 @@ def test_cli_compare_on_a_simulated_directory(tmp_path: Path) -> None:
     tel = simulate(None, seed=3)
     write_telemetry(tel, tmp_path / "tel")
     d = tmp_path / "tel"
-    loaded = bl.load_for_compare(d / "gyro.csv", d / "star.csv", d / "truth.csv")
+    loaded = compare.load_for_compare(d / "gyro.csv", d / "star.csv", d / "truth.csv")
     assert [s.name for s in loaded.segments] == [s.name for s in tel.segments]
-    assert "bias_rad_s" in loaded.meta
+    assert loaded.meta.bias_rad_s == pytest.approx(tel.meta.bias_rad_s, rel=1e-15)
     r = CliRunner().invoke(
         app, ["compare", "--gyro", str(d / "gyro.csv"), "--star", str(d / "star.csv"), "--truth", str(d / "truth.csv")]
     )
@@ -237,7 +237,7 @@ def test_cli_compare_on_a_simulated_directory(tmp_path: Path) -> None:
 def test_default_output_period_is_the_sins_tp() -> None:
     tel = constant_rate_pass(23, duration_s=20.0)
     noise = _noise(tel)
-    to_s = tel.meta["to_s"]
+    to_s = tel.meta.to_s
     assert bl.default_output_period_s(tel.gyro, tel.star) == pytest.approx(to_s)
     for fn in (bl.run_mekf, bl.run_smoother):
         est = fn(tel.gyro, tel.star, noise=noise)

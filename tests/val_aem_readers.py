@@ -143,8 +143,8 @@ def test_demo_aem_reads_right(tmp_path: Path) -> None:
     tel = simulate.simulate(None, seed=3)
     est = sins.run_sins(tel.gyro, tel.star, noise=noise_from_telemetry(tel))
     path = tmp_path / "sins.aem"
-    assert tel.meta["epoch"] == "2010-09-01T00:00:00Z"
-    est = replace(est, epoch=str(tel.meta["epoch"]))
+    assert tel.meta.epoch == "2010-09-01T00:00:00Z"
+    est = replace(est, epoch=str(tel.meta.epoch))
     aem.write_aem(path, est, attitude_type="QUATERNION/ANGVEL")
     _check(path, est, 2, "QUATERNION/ANGVEL", "UTC")
     labels = _read_v2(path)[0]

@@ -14,7 +14,8 @@ from scipy.stats import chi2
 from astrosins import attitude as att
 from astrosins import baselines as bl
 from astrosins.telemetry import SensorNoise
-from ut_baselines_support import ARCSEC, constant_rate_pass
+from astrosins.units import RAD_PER_ARCSEC
+from ut_baselines_support import constant_rate_pass
 
 RUNS = 24
 DURATION_S = 240.0
@@ -48,7 +49,9 @@ def _run(seed: int, gyro_noise: float, star_noise: float, omega: tuple, bias: tu
         gyro_noise_arcsec=gyro_noise,
         star_noise_arcsec=star_noise,
     )
-    noise = SensorNoise(gyro_noise * ARCSEC / math.sqrt(tel.meta["tq_s"]), 1e-4 * ARCSEC, star_noise * ARCSEC)
+    noise = SensorNoise(
+        gyro_noise * RAD_PER_ARCSEC / math.sqrt(tel.meta.tq_s), 1e-4 * RAD_PER_ARCSEC, star_noise * RAD_PER_ARCSEC
+    )
     # Every gyro sample (Tp = Tq): the statistics need the rows between updates too.
     res = bl.run_mekf_detailed(tel.gyro, tel.star, noise=noise, output_period_s=tel.gyro.tq_s)
     return tel, noise, res
@@ -68,11 +71,11 @@ def test_mekf_consistency_and_bound(name: str, gyro_noise: float, star_noise: fl
         est = res.estimate
         assert tel.truth is not None
         # Rows after an update: the star time tags (on the gyro clock), steady state only.
-        post = np.isin(np.round(est.t / tel.meta["tq_s"]), np.round(tel.star.t / tel.meta["tq_s"]))
+        post = np.isin(np.round(est.t / tel.meta.tq_s), np.round(tel.star.t / tel.meta.tq_s))
         post &= est.t >= steady_from_s
         # Error state of the filter: truth = Λ̂ ∘ δΛ(δθ), b = b̂ + δb.
         dth = att.attitude_error(est.q, tel.truth.q)
-        db = np.asarray(tel.meta["bias_rad_s"]) - est.bias
+        db = np.asarray(tel.meta.bias_rad_s) - est.bias
         x = np.hstack([dth, db])[post]
         p = res.cov[post]
         nees6.append(np.einsum("ni,ni->n", x, np.linalg.solve(p, x[..., None])[..., 0]))
@@ -83,7 +86,7 @@ def test_mekf_consistency_and_bound(name: str, gyro_noise: float, star_noise: fl
         err_all.append(dth[est.t >= steady_from_s])
         t_post = est.t[post]
     assert t_post is not None
-    bound = bl.bound_for(noise, tel.meta["to_s"])
+    bound = bl.bound_for(noise, tel.meta.to_s)
     a_nees6, a_nees3 = np.mean(nees6, axis=0), np.mean(nees3, axis=0)
     n_min = min(len(x) for x in nis)
     a_nis = np.mean([x[:n_min] for x in nis], axis=0)
@@ -100,8 +103,9 @@ def test_mekf_consistency_and_bound(name: str, gyro_noise: float, star_noise: fl
     print(
         f"{name}: NEES6/6 {np.mean(a_nees6) / 6:.3f}, NEES3/3 {np.mean(a_nees3) / 3:.3f}, "
         f"NIS/3 {np.mean(a_nis) / 3:.3f}, "
-        f"in band {frac}; post RMS {rms_post / ARCSEC:.4f}″ vs bound {bound['attitude_post_rad'] / ARCSEC:.4f}″, "
-        f"all-rows RMS {rms_all / ARCSEC:.4f}″ vs {bound['attitude_mean_rad'] / ARCSEC:.4f}″"
+        f"in band {frac}; post RMS {rms_post / RAD_PER_ARCSEC:.4f}″ "
+        f"vs bound {bound['attitude_post_rad'] / RAD_PER_ARCSEC:.4f}″, "
+        f"all-rows RMS {rms_all / RAD_PER_ARCSEC:.4f}″ vs {bound['attitude_mean_rad'] / RAD_PER_ARCSEC:.4f}″"
     )
     for label in frac:
         assert frac[label] >= IN_BAND_MIN, f"{name}: {label} in 95 % band {frac[label]:.3f}"

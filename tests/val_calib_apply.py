@@ -1,5 +1,5 @@
 """Applying the calibration lowers the attitude error of the MEKF and of the SINS on the paper's
-scenario (issue 6, item 4). Truth: the simulator. Two AS modes: available throughout, and switched off during the
+scenario. Truth: the simulator. Two AS modes: available throughout, and switched off during the
 maneuvers (the paper's SINS mode, §7), where an uncalibrated scale error m leaves m × rotation
 angle of error (DESIGN.md §7: hundreds of arcsec)."""
 
@@ -31,7 +31,7 @@ def test_calibration_lowers_the_mekf_attitude_error(seed):
     routes_only = StarData.from_arrays(tel.star.t, tel.star.q, tel.star.valid & ~man, tel.star.head)
     noise = noise_from_telemetry(tel)
     estimated = cm.calibrate(tel.gyro, tel.star)
-    true = Calibration(float(tel.meta["scale_error"]), tuple(tel.meta["misalignment_rad"]))
+    true = Calibration(float(tel.meta.scale_error), tuple(tel.meta.misalignment_rad))
     for star, gain in [(tel.star, MIN_GAIN_AS_ON), (routes_only, MIN_GAIN_AS_OFF)]:
         err = {
             name: metrics.summary(baselines.run_mekf(tel.gyro, star, noise=noise, calibration=c), tel)[
@@ -44,7 +44,7 @@ def test_calibration_lowers_the_mekf_attitude_error(seed):
 
 
 def test_cli_calibrate_then_estimate_with_the_calibration(tmp_path):
-    # The command-line path of issue 6 item 4: simulate → calibrate → estimate --calibration.
+    # The command-line path: simulate → calibrate → estimate --calibration.
     from typer.testing import CliRunner
 
     from astrosins import io
@@ -86,7 +86,7 @@ def test_calibration_lowers_the_sins_attitude_error(seed):
     cals = {
         "none": None,
         "estimated": cm.calibrate(tel.gyro, tel.star),
-        "true": Calibration(float(tel.meta["scale_error"]), tuple(tel.meta["misalignment_rad"])),
+        "true": Calibration(float(tel.meta.scale_error), tuple(tel.meta.misalignment_rad)),
     }
     err = {
         k: metrics.summary(sins.run_sins(tel.gyro, tel.star, noise=noise, calibration=c), tel)[

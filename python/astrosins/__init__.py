@@ -27,7 +27,17 @@ _LAZY = {
     **dict.fromkeys(("read_calibration_json", "write_calibration_json"), "calibrate"),
     **dict.fromkeys(("EstimatorConfig", "load_config"), "config"),
     **dict.fromkeys(
-        ("GyroData", "StarData", "TruthData", "EstimateData", "Telemetry", "Calibration", "SensorNoise"), "telemetry"
+        (
+            "GyroData",
+            "StarData",
+            "TruthData",
+            "EstimateData",
+            "Telemetry",
+            "TelemetryMeta",
+            "Calibration",
+            "SensorNoise",
+        ),
+        "telemetry",
     ),
     **dict.fromkeys(("write_aem", "read_aem"), "aem"),
     "summary": "metrics",
@@ -35,8 +45,8 @@ _LAZY = {
 # Submodules reachable as attributes (``astrosins.simulate.simulate()``) without an explicit import.
 # ``simulate``, ``calibrate`` and ``estimate`` are module names, so their functions are not re-exported.
 _SUBMODULES = (
-    "aem aemread aemtime baselines calibrate config demo estimate io metrics montecarlo plots report simulate sins "
-    "telemetry"
+    "aem aemread aemtime baselines calibrate compare config demo estimate io metrics montecarlo plots report "
+    "simulate sins telemetry units"
 ).split()
 
 __all__ = ["__version__", "attitude", *_LAZY, *_SUBMODULES]

@@ -9,7 +9,7 @@ REF_FRAME_A inertial and REF_FRAME_B the body, ``Aem.q`` is astrosins' body atti
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -291,7 +291,7 @@ def with_aem_truth(tel: Telemetry, path: str | Path, epoch: str, known_bias: boo
     the telemetry clock by ``epoch`` (the time of its t = 0). The route/maneuver plan comes from the
     measured gyro rate when the pass has none and the AEM has no rates. ``known_bias=False`` drops
     the simulated bias from ``meta`` (another tool's attitude says nothing of the gyro bias)."""
-    from astrosins.baselines import segments_from_truth
+    from astrosins.compare import segments_from_truth
 
     if not epoch:
         raise AemError(
@@ -303,5 +303,5 @@ def with_aem_truth(tel: Telemetry, path: str | Path, epoch: str, known_bias: boo
     if not segments and not np.all(np.isfinite(truth.omega)):
         rate = TruthData(tel.gyro.t, np.zeros((len(tel.gyro), 4)), tel.gyro.dtheta / tel.gyro.tq_s)
         segments = segments_from_truth(Telemetry(tel.gyro, tel.star, rate))
-    meta = {k: v for k, v in tel.meta.items() if known_bias or k != "bias_rad_s"}
+    meta = tel.meta if known_bias else replace(tel.meta, bias_rad_s=None)
     return Telemetry(tel.gyro, tel.star, truth, tel.star_heads, segments, meta)

@@ -1,4 +1,4 @@
-"""Offline calibration of the gyro scale error m and the IB/AS misalignment Δ (paper §8, issue 6).
+"""Offline calibration of the gyro scale error m and the IB/AS misalignment Δ (paper §8).
 
 Model (paper eq. 1, DESIGN.md §2): ``ω^g_m = (1 − m) S^Δ (ω − b^g)``, ``S^Δ = C(Λ^Δ)ᵀ`` maps AS-frame
 components to gyro-frame components, Δ is the rotation vector of the gyro frame G w.r.t. the AS
@@ -35,13 +35,13 @@ from typing import Any
 import numpy as np
 
 from astrosins import _native, attitude
+from astrosins.io import atomic_path, check_input_file
 from astrosins.telemetry import Calibration, GyroData, StarData
+from astrosins.units import ARCSEC_PER_RAD, RAD_PER_DEG
 
 # "rigid" (the default) is the joint least squares of (m, Δ, b) of eq. (1); "joint" the linear least
 # squares of M = (1 − m)S^Δ and c = −M b; "paper" the modulus ratio and QUEST of §8.
 METHODS = ("rigid", "joint", "paper")
-ARCSEC_PER_RAD = 180.0 * 3600.0 / math.pi
-RAD_PER_DEG = math.pi / 180.0
 FORMAT = "astrosins-calibration/1"
 # |m| beyond 0.5 is not a scale error but a broken file (the gyro would read half or double).
 MAX_ABS_SCALE_ERROR = 0.5
@@ -203,8 +203,6 @@ def calibration_to_dict(cal: Calibration) -> dict[str, Any]:
 
 def write_calibration_json(path: str | Path, cal: Calibration) -> None:
     """Writes the calibration JSON atomically (temporary file in the same directory, then rename)."""
-    from astrosins.io import atomic_path
-
     text = json.dumps(calibration_to_dict(cal), indent=2, allow_nan=False)
     with atomic_path(path) as tmp:
         tmp.write_text(text + "\n", encoding="utf-8")
@@ -225,8 +223,6 @@ def _numbers(path: Path, doc: dict[str, Any], key: str, n: int) -> list[float]:
 
 def read_calibration_json(path: str | Path) -> Calibration:
     """Reads and validates a calibration JSON; errors name the file and the key."""
-    from astrosins.io import check_input_file
-
     path = check_input_file(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))

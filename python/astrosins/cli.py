@@ -1,4 +1,11 @@
-"""The ``astrosins`` command line (DESIGN.md §3). Each command is a thin shell over the Python API."""
+"""The ``astrosins`` command line (DESIGN.md §3). Each command is a thin shell over the Python API.
+
+Each command imports the modules it uses when it runs, not when this module loads, so that
+``astrosins --help`` and the light commands start without matplotlib, Dask or pyarrow (the only
+deferred imports of the package besides those of :mod:`astrosins.io`, :mod:`astrosins.montecarlo`
+and the package's lazy top level; nothing imports this module back, so they hide no cycle —
+``tests/ut_imports.py`` checks the whole graph).
+"""
 
 from __future__ import annotations
 
@@ -138,7 +145,7 @@ def simulate(
             where = f"{scenario}: " if scenario is not None else ""
             raise ValueError(f"{where}{e}; nothing was written") from None
         paths = sim.write_telemetry(tel, out, fmt)
-    table = Table(title=f"{tel.meta['name']}: segment plan (max |ω| of the truth)")
+    table = Table(title=f"{tel.meta.name or 'scenario'}: segment plan (max |ω| of the truth)")
     for col in ("segment", "kind", "t0 [s]", "t1 [s]", "max |ω| [°/s]"):
         table.add_column(col, justify="left" if col in ("segment", "kind") else "right")
     for row in sim.segment_table(tel):
@@ -306,36 +313,37 @@ def compare(
     ] = None,
 ) -> None:
     """Run every estimator on the same telemetry and print them side by side."""
-    from astrosins import aemread, baselines, io
+    from astrosins import aemread, io
+    from astrosins import compare as cmp
     from astrosins import config as cfg
 
     with _user_errors("compare"):
         truth_aem = truth if truth is not None and aemread.is_aem_file(truth) else None
-        tel = baselines.load_for_compare(gyro, star, None if truth_aem else truth)
+        tel = cmp.load_for_compare(gyro, star, None if truth_aem else truth)
         io.check_same_clock(tel.gyro, tel.star, gyro, star)
         if truth_aem is not None:
             tel = aemread.with_aem_truth(tel, truth_aem, epoch or _telemetry_epoch(gyro))
-        conf = cfg.load_config(config) if config is not None else baselines.compare_config(tel)
+        conf = cfg.load_config(config) if config is not None else cmp.compare_config(tel)
         cal = None
         if calibration is not None:
             from astrosins.calibrate import read_calibration_json
 
             cal = read_calibration_json(calibration)
-        rows = baselines.compare(tel, config=conf, calibration=cal)
+        rows = cmp.compare(tel, config=conf, calibration=cal)
         if reference is not None:
             ref = aemread.with_aem_truth(tel, reference, epoch or _telemetry_epoch(gyro), known_bias=False)
-            ref_rows = baselines.compare(ref, config=conf, calibration=cal, bound=False)
+            ref_rows = cmp.compare(ref, config=conf, calibration=cal, bound=False)
     title = (
         "Estimators on the same telemetry, "
         + ("calibrated" if cal is not None else "uncalibrated")
         + ("" if truth is not None else " (no truth: errors not available)")
     )
-    Console().print(baselines.compare_table(rows, title=title))
+    Console().print(cmp.compare_table(rows, title=title))
     if reference is not None:
         title = (
             f"Difference from the reference attitude ephemeris {reference.name} (not truth; — where it has no rates)"
         )
-        Console().print(baselines.compare_table(ref_rows, title=title))
+        Console().print(cmp.compare_table(ref_rows, title=title))
 
 
 @app.command()
@@ -350,6 +358,7 @@ def calibrate(
 
     from astrosins import calibrate as cal_mod
     from astrosins import io
+    from astrosins.units import DEG_PER_RAD
 
     with _user_errors("calibrate"):
         io.check_output_file(out, inputs=(gyro, star))
@@ -368,7 +377,7 @@ def calibrate(
         table.add_row(*(escape(c) for c in row))
     Console().print(table)
     obs = result.stats["observability"]
-    spread = ", ".join(f"{x / cal_mod.RAD_PER_DEG:.3f}" for x in obs["all_spread_rad_s"])
+    spread = ", ".join(f"{x * DEG_PER_RAD:.3f}" for x in obs["all_spread_rad_s"])
     console.print(f"rate spread per principal direction: {spread} °/s; 1σ from the window-correlated LS covariance")
     console.print(f"wrote {out}")
 

@@ -30,11 +30,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
+from astrosins import _toml as tomllib
+from astrosins.baselines import MekfConfig
+from astrosins.io import check_input_file
+from astrosins.sins import SinsConfig
 from astrosins.telemetry import Calibration, SensorNoise, Telemetry
+from astrosins.units import RAD_PER_ARCSEC
 
-RAD_PER_ARCSEC = math.pi / 180.0 / 3600.0
 TABLES = ("sensors", "sins", "mekf", "characterize")
 SENSOR_KEYS = (
     "arw_arcsec_rt_s",
@@ -110,8 +112,6 @@ def load_config(path: str | Path | None) -> EstimatorConfig:
     """Reads an estimator configuration TOML (None → the defaults)."""
     if path is None:
         return EstimatorConfig()
-    from astrosins.io import check_input_file
-
     path = check_input_file(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -135,9 +135,6 @@ def load_config(path: str | Path | None) -> EstimatorConfig:
 def validate_tables(conf: EstimatorConfig, where: str) -> None:
     """Checks the ``[sins]`` and ``[mekf]`` tables up front, whichever estimator will run, so a typo
     in either is reported (naming the file and key) before any work instead of silently ignored."""
-    from astrosins.baselines import MekfConfig
-    from astrosins.sins import SinsConfig
-
     try:
         SinsConfig.from_toml(conf.sins)
     except (TypeError, ValueError) as exc:
@@ -149,16 +146,21 @@ def validate_tables(conf: EstimatorConfig, where: str) -> None:
 
 
 def noise_from_telemetry(tel: Telemetry) -> SensorNoise:
-    """The noise a simulated pass was generated with (its ``meta``), for tuning on known sensors."""
+    """The noise a simulated pass was generated with (its ``meta``), for tuning on known sensors.
+    The RRW is at least the default's (a bias held exactly constant still needs a small allowance);
+    unset (recorded telemetry) → ``ValueError`` naming the missing fields."""
     m = tel.meta
-    tq = float(m["tq_s"])
-    arw = float(m["gyro_noise_rad"]) / math.sqrt(tq)
-    rrw = float(m.get("rrw_rad_s_rt_s", SensorNoise.paper_default().rrw_rad_s_rt_s))
-    return SensorNoise(arw, max(rrw, SensorNoise.paper_default().rrw_rad_s_rt_s), float(m["star_noise_rad"]))
+    m.require("tq_s", "gyro_noise_rad", "star_noise_rad", what="the sensor noise of a pass")
+    assert m.tq_s is not None and m.gyro_noise_rad is not None and m.star_noise_rad is not None
+    floor = SensorNoise.paper_default().rrw_rad_s_rt_s
+    rrw = m.rrw_rad_s_rt_s if m.rrw_rad_s_rt_s is not None else floor
+    return SensorNoise(m.gyro_noise_rad / math.sqrt(m.tq_s), max(rrw, floor), m.star_noise_rad)
 
 
 def calibration_from_telemetry(tel: Telemetry) -> Calibration:
     """The true calibration (m, Δ) of a simulated pass (its ``meta``): what an ideal offline
     calibration would return, for judging the estimators apart from the calibration (DESIGN §7)."""
-    d = [float(x) for x in tel.meta["misalignment_rad"]]
-    return Calibration(float(tel.meta["scale_error"]), (d[0], d[1], d[2]), {"method": "truth"})
+    m = tel.meta
+    m.require("scale_error", "misalignment_rad", what="the true calibration of a pass")
+    assert m.scale_error is not None and m.misalignment_rad is not None
+    return Calibration(m.scale_error, m.misalignment_rad, {"method": "truth"})

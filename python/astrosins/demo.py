@@ -17,8 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import io, metrics
+from astrosins import aem, baselines, io, metrics, plots, report, simulate, sins
+from astrosins.calibrate import calibrate, write_calibration_json
+from astrosins.config import calibration_from_telemetry, noise_from_telemetry
 from astrosins.telemetry import Calibration, EstimateData, Telemetry
+from astrosins.units import ARCSEC_PER_RAD
 
 # The paper's section 9 figures (Somov, Butyrin & Somov): what the demo is measured against.
 PAPER = {
@@ -66,10 +69,6 @@ def run_demo(out_dir: str | Path, *, seed: int | None = None, step: Callable[[st
 
 
 def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResult:
-    from astrosins import aem, baselines, plots, report, simulate, sins
-    from astrosins.calibrate import calibrate, write_calibration_json
-    from astrosins.config import noise_from_telemetry
-
     say("simulate the paper's scenario")
     tel = simulate.simulate(None, seed=seed)
     simulate.write_telemetry(tel, out / "telemetry")
@@ -87,11 +86,12 @@ def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResu
     cal = calibrate(tel.gyro, tel.star)
     costs["calibration"] = 1e9 * (time.perf_counter() - t0) / n
     write_calibration_json(out / "calibration.json", cal)
-    m_true = float(tel.meta["scale_error"])
-    d_true = np.asarray(tel.meta["misalignment_rad"], dtype=np.float64)
+    truth = calibration_from_telemetry(tel)
+    m_true = truth.scale_error
+    d_true = np.asarray(truth.misalignment_rad, dtype=np.float64)
     calib_errors = {
         "scale_error_pct": 100.0 * abs(cal.scale_error - m_true),
-        "misalignment_arcsec": float(np.linalg.norm(np.asarray(cal.misalignment_rad) - d_true) * metrics.ARCSEC),
+        "misalignment_arcsec": float(np.linalg.norm(np.asarray(cal.misalignment_rad) - d_true) * ARCSEC_PER_RAD),
     }
 
     say("SINS, MEKF (plain and rate-gated) and RTS smoother with the calibration applied")
@@ -105,12 +105,13 @@ def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResu
         ests[name], costs[name] = _timed(fn, n)
 
     summaries = {k: metrics.summary(e, tel) for k, e in ests.items()}
-    bound = baselines.bound_for(noise, float(tel.meta["to_s"]))
-    route_bound = baselines.route_bound_arcsec(noise, float(tel.meta["to_s"]))
+    to_s = float(tel.meta.to_s) if tel.meta.to_s is not None else sins.DEFAULT_TO_S
+    bound = baselines.bound_for(noise, to_s)
+    route_bound = baselines.route_bound_arcsec(noise, to_s)
 
     say("figures, report, AEM and estimate files")
     files: dict[str, Path] = {}
-    epoch = str(tel.meta["epoch"])  # the scenario's: estimate files and the AEM carry absolute time
+    epoch = str(tel.meta.epoch)  # the scenario's: estimate files and the AEM carry absolute time
     for k in ("sins", "mekf", "smoother"):
         files[f"estimate_{k}"] = out / f"estimate_{k}.csv"
         io.write_estimate(files[f"estimate_{k}"], replace(ests[k], epoch=epoch))
