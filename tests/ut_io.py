@@ -75,7 +75,7 @@ def test_non_unit_quaternion_is_named(tmp_path: Path) -> None:
 
 
 def test_ragged_row_and_empty_file(tmp_path: Path) -> None:
-    with pytest.raises(io.TelemetryError, match=r"row 1 \(line 2\) has 3 fields"):
+    with pytest.raises(io.TelemetryError, match=r"bad\.csv:2: row 1 has 3 fields"):
         io.read_gyro(_write(tmp_path, "t,dtheta_x,dtheta_y,dtheta_z\n0.1,0,0\n"))
     with pytest.raises(io.TelemetryError, match="empty file"):
         io.read_gyro(_write(tmp_path, ""))

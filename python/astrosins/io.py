@@ -2,24 +2,43 @@
 
 Readers validate what they read and raise :class:`TelemetryError` naming the file, the row and the
 column (missing column, unparsable value, NaN, time not increasing, non-unit quaternion beyond
-:data:`QUAT_NORM_TOL`). Rows are numbered from 1 for the first data row (its line is row + 1 in a
-CSV file, after the header). Writers are atomic: a temporary file in the same directory is renamed
-over the target, so a reader never sees half a file and a failed write leaves nothing behind.
+:data:`QUAT_NORM_TOL`, a cut last line, bytes that are not UTF-8 text). Rows are counted from 1
+for the first data row (the header is not a row, nor is a blank line); a CSV message starts with
+``file:line:``, the line of the file (header = line 1) an editor jumps to. Writers are atomic
+(:mod:`astrosins.atomic`): a reader never sees half a file and a failed write leaves nothing behind.
+docs/faults.md lists every defect and what the reader says.
 """
 
 from __future__ import annotations
 
-import contextlib
-import csv
 import os
-import shutil
-import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from astrosins import csvtext
+from astrosins.atomic import (  # re-exported: the writers of every module use them from here
+    OutputPathError,
+    atomic_dir,
+    atomic_path,
+    check_output_dir,
+    check_output_file,
+    default_mode,
+)
 from astrosins.telemetry import F64, EstimateData, GyroData, StarData, TruthData
+
+__all__ = [
+    "OutputPathError",
+    "TelemetryError",
+    "atomic_dir",
+    "atomic_path",
+    "check_output_dir",
+    "check_output_file",
+    "default_mode",
+]
 
 # A quaternion written with 7+ significant digits is unit to ~1e-7; beyond 1e-6 it is not a rotation.
 QUAT_NORM_TOL = 1e-6
@@ -31,17 +50,7 @@ TRUTH_COLUMNS = ("t", "q0", "q1", "q2", "q3", "wx", "wy", "wz")
 ESTIMATE_COLUMNS = ("t", "q0", "q1", "q2", "q3", "wx", "wy", "wz", "bx", "by", "bz")
 SIGMA_COLUMNS = ("sx", "sy", "sz")
 
-
-class TelemetryError(ValueError):
-    """A telemetry file that cannot be used as it is; the message names file, row and column."""
-
-
-class OutputPathError(ValueError):
-    """An output path that cannot be written (a directory where a file is wanted, a file in the way
-    of a directory, no permission); raised before any work is done, so nothing is left behind."""
-
-
-# ------------------------------------------------------------------------------------------ paths
+TelemetryError = csvtext.TelemetryError
 
 
 def check_input_file(path: str | os.PathLike[str]) -> Path:
@@ -56,68 +65,83 @@ def check_input_file(path: str | os.PathLike[str]) -> Path:
     return path
 
 
-def _check_parent(path: Path) -> None:
-    """The nearest existing ancestor of ``path`` must be a writable directory (the rest is created)."""
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        raise OutputPathError(f"{path}: cannot be created, {parent} is a file, not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputPathError(f"{path}: cannot be written, directory {parent} is not writable")
-
-
-def check_output_file(path: str | os.PathLike[str], inputs: Sequence[str | os.PathLike[str] | None] = ()) -> Path:
-    """Checks, before any work, that a file can be written at ``path`` and that it is none of the
-    ``inputs`` (``--out`` naming the gyro file would replace the telemetry); returns it as a Path."""
-    path = Path(path)
-    for src in inputs:
-        if src is not None and path.exists() and Path(src).exists() and path.samefile(src):
-            raise OutputPathError(f"{path}: is also an input file; writing it would replace the input")
-    if path.is_dir():
-        raise OutputPathError(f"{path}: is a directory; give a file name to write")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise OutputPathError(f"{path}: exists and is not writable")
-    _check_parent(path)
-    return path
-
-
-def check_output_dir(path: str | os.PathLike[str]) -> Path:
-    """Checks, before any work, that ``path`` is (or can be created as) a writable directory."""
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise OutputPathError(f"{path}: exists and is a file, not a directory")
-    if path.is_dir():
-        if not os.access(path, os.W_OK | os.X_OK):
-            raise OutputPathError(f"{path}: directory is not writable")
-        return path
-    _check_parent(path)
-    return path
+def read_text(path: str | os.PathLike[str]) -> str:
+    """The text of a UTF-8 file (a byte-order mark dropped); bytes that are not UTF-8 text raise
+    :class:`TelemetryError` naming the file, line and byte offset."""
+    path = check_input_file(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise TelemetryError(f"{path}: cannot be read ({exc.strerror})") from None
+    return csvtext.decode(path, raw)
 
 
 # ----------------------------------------------------------------------------------------- reading
+
+
+@dataclass(frozen=True)
+class _Table:
+    """The columns of a file as read (float64, or the raw values where unparsable), with the file
+    line of each data row (CSV; None for Parquet) for the messages."""
+
+    path: Path
+    cols: dict[str, np.ndarray]
+    lines: np.ndarray | None
+
+    def at(self, i: int) -> str:
+        """``file:line: row r`` of the 0-based data row ``i`` (``file: row r`` for Parquet)."""
+        where = f"{self.path}:{int(self.lines[i])}" if self.lines is not None else str(self.path)
+        return f"{where}: row {i + 1}"
 
 
 def _is_parquet(path: Path) -> bool:
     return path.suffix.lower() in (".parquet", ".pq")
 
 
-def _read_columns(path: Path) -> dict[str, np.ndarray]:
-    """All columns of a CSV or Parquet file as float64 arrays (``str`` where unparsable)."""
+def _read_table(path: Path) -> _Table:
     check_input_file(path)
     if _is_parquet(path):
-        import pyarrow.parquet as pq
+        return _read_parquet(path)
+    header, rows, lines = csvtext.parse(path, read_text(path))
+    _check_header(path, header)
+    data = np.array(rows, dtype=object).reshape(len(rows), len(header))
+    table = _Table(path, {}, np.asarray(lines, dtype=np.int64))
+    for j, name in enumerate(header):
+        table.cols[name] = _floats(table, name, data[:, j])
+    return table
 
+
+def _numeric_arrow_type(pa: Any, kind: Any) -> bool:
+    """Arrow column types read as numbers; text is parsed value by value (a bad one is named). A date
+    or time column is refused: its integer ticks would silently become seconds."""
+    t = pa.types
+    checks = (t.is_integer, t.is_floating, t.is_boolean, t.is_decimal, t.is_string, t.is_large_string, t.is_dictionary)
+    return any(is_kind(kind) for is_kind in checks)
+
+
+def _read_parquet(path: Path) -> _Table:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        parquet = pq.read_table(path)
+    except Exception as exc:  # pyarrow raises several types (and MemoryError) for a malformed file
+        raise TelemetryError(f"{path}: not a readable Parquet file ({exc})") from None
+    _check_header(path, parquet.column_names)
+    table = _Table(path, {}, None)
+    for name in parquet.column_names:
+        column = parquet.column(name)
+        if not _numeric_arrow_type(pa, column.type):
+            raise TelemetryError(f"{path}: column {name}: Arrow type {column.type} is not a number column")
+        if column.null_count:
+            first = int(np.nonzero(np.asarray(column.is_null().to_numpy(zero_copy_only=False)))[0][0])
+            raise TelemetryError(f"{table.at(first)}, column {name}: missing value (null)")
         try:
-            table = pq.read_table(path)
-        except Exception as exc:  # pyarrow raises several types for a malformed file
-            raise TelemetryError(f"{path}: not a readable Parquet file ({exc})") from exc
-        _check_header(path, table.column_names)
-        return {
-            name: _floats(path, name, np.asarray(table.column(name).to_numpy(zero_copy_only=False)))
-            for name in table.column_names
-        }
-    return _read_csv(path)
+            values = np.asarray(column.to_numpy(zero_copy_only=False))
+        except Exception as exc:  # e.g. a dictionary of another type
+            raise TelemetryError(f"{path}: column {name}: cannot be read as numbers ({exc})") from None
+        table.cols[name] = _floats(table, name, values)
+    return table
 
 
 def _check_header(path: Path, header: Sequence[str]) -> None:
@@ -130,116 +154,101 @@ def _check_header(path: Path, header: Sequence[str]) -> None:
         raise TelemetryError(f"{path}: header {header[0]!r} is one column; the file must be comma-separated")
 
 
-def _read_csv(path: Path) -> dict[str, np.ndarray]:
-    # utf-8-sig: a byte-order mark (spreadsheet exports) must not become part of the first column name.
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        reader = csv.reader(fh)
+def _floats(table: _Table, column: str, values: np.ndarray) -> np.ndarray:
+    """A column as float64; the first value that is not a number is named with row and column."""
+    if values.dtype.kind in "fiu":
+        return values.astype(np.float64)
+    for i, v in enumerate(values):
         try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise TelemetryError(f"{path}: empty file (no header row)") from None
-        rows = list(reader)
-    _check_header(path, header)
-    width = len(header)
-    for i, r in enumerate(rows, start=1):
-        if len(r) != width and any(c.strip() for c in r):
-            raise TelemetryError(f"{path}: row {i} (line {i + 1}) has {len(r)} fields, the header has {width}")
-    rows = [r for r in rows if any(c.strip() for c in r)]
-    data = np.array(rows, dtype=object).reshape(len(rows), width)
-    out: dict[str, np.ndarray] = {}
-    for j, name in enumerate(header):
-        out[name] = _floats(path, name, data[:, j])
-    return out
-
-
-def _floats(path: Path, column: str, values: np.ndarray) -> np.ndarray:
+            float(v)
+        except (TypeError, ValueError, OverflowError):
+            raise TelemetryError(f"{table.at(i)}, column {column}: {v!r} is not a number") from None
     try:
         return values.astype(np.float64)
-    except (TypeError, ValueError):
-        for i, v in enumerate(values, start=1):
-            try:
-                float(v)
-            except (TypeError, ValueError):
-                raise TelemetryError(f"{path}: row {i}, column {column}: {v!r} is not a number") from None
-        raise
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise TelemetryError(f"{table.path}: column {column}: not numbers ({exc})") from None
 
 
-def _require(path: Path, cols: dict[str, np.ndarray], names: Sequence[str]) -> list[np.ndarray]:
-    missing = [n for n in names if n not in cols]
+def _require(table: _Table, names: Sequence[str], rows: np.ndarray | None = None) -> list[np.ndarray]:
+    """The named columns, each finite (on ``rows`` only, when given: other rows may hold anything)."""
+    missing = [n for n in names if n not in table.cols]
     if missing:
-        raise TelemetryError(f"{path}: missing column(s) {', '.join(missing)} (found: {', '.join(cols)})")
+        found = ", ".join(table.cols)
+        raise TelemetryError(f"{table.path}: missing column(s) {', '.join(missing)} (found: {found})")
     arrays = []
     for n in names:
-        a = np.asarray(cols[n], dtype=np.float64)
-        bad = np.nonzero(~np.isfinite(a))[0]
+        a = np.asarray(table.cols[n], dtype=np.float64)
+        bad = np.nonzero(~np.isfinite(a) if rows is None else ~np.isfinite(a) & rows)[0]
         if len(bad):
-            raise TelemetryError(f"{path}: row {bad[0] + 1}, column {n}: value is {float(a[bad[0]])} (not finite)")
+            raise TelemetryError(f"{table.at(int(bad[0]))}, column {n}: value is {float(a[bad[0]])} (not finite)")
         arrays.append(a)
     if arrays and len(arrays[0]) == 0:
-        raise TelemetryError(f"{path}: no data rows")
+        raise TelemetryError(f"{table.path}: no data rows")
     return arrays
 
 
-def _check_increasing(path: Path, t: F64, strict: bool = True, what: str = "t") -> None:
-    d = np.diff(t)
-    bad = np.nonzero(d <= 0 if strict else d < 0)[0]
+def _check_increasing(table: _Table, t: F64, idx: np.ndarray | None = None, what: str = "") -> None:
+    """Time strictly increasing (over the rows ``idx``, e.g. one head's, when given)."""
+    idx = np.arange(len(t)) if idx is None else idx
+    bad = np.nonzero(np.diff(t[idx]) <= 0)[0]
     if len(bad):
-        i = bad[0] + 2  # 1-based row of the offending (second) sample
-        word = "does not increase" if strict else "goes backwards"
-        raise TelemetryError(f"{path}: row {i}, column {what}: time {word} ({t[i - 2]:.9g} then {t[i - 1]:.9g})")
+        i, prev = int(idx[bad[0] + 1]), int(idx[bad[0]])
+        raise TelemetryError(
+            f"{table.at(i)}, column t: time does not increase{what} ({t[prev]:.9g} at row {prev + 1}, then {t[i]:.9g})"
+        )
 
 
-def _check_quaternions(path: Path, q: F64) -> F64:
-    n = np.linalg.norm(q, axis=1)
+def _check_quaternions(table: _Table, q: F64, rows: np.ndarray | None = None) -> F64:
+    """Unit quaternions (on ``rows`` when given), renormalised; other rows are returned as read."""
+    use = np.ones(len(q), dtype=bool) if rows is None else rows
+    n = np.ones(len(q))
+    n[use] = np.linalg.norm(q[use], axis=1)
     bad = np.nonzero(np.abs(n - 1.0) > QUAT_NORM_TOL)[0]
     if len(bad):
-        i = bad[0]
+        i = int(bad[0])
         raise TelemetryError(
-            f"{path}: row {i + 1}, columns q0..q3: quaternion norm {n[i]:.9f} is not 1 (tolerance {QUAT_NORM_TOL})"
+            f"{table.at(i)}, columns q0..q3: quaternion norm {n[i]:.9f} is not 1 (tolerance {QUAT_NORM_TOL})"
         )
-    return q / n[:, None]
+    return np.asarray(q / n[:, None], dtype=np.float64)
 
 
 def read_gyro(path: str | Path) -> GyroData:
     """Gyro stream: ``t, dtheta_x, dtheta_y, dtheta_z`` (rad over (t − Tq, t], gyro axes)."""
-    path = Path(path)
-    t, *d = _require(path, _read_columns(path), GYRO_COLUMNS)
+    table = _read_table(Path(path))
+    t, *d = _require(table, GYRO_COLUMNS)
     if len(t) < 2:
-        raise TelemetryError(f"{path}: {len(t)} data row; at least 2 are needed (Tq is their spacing)")
-    _check_increasing(path, t)
+        raise TelemetryError(f"{table.path}: {len(t)} data row; at least 2 are needed (Tq is their spacing)")
+    _check_increasing(table, t)
     return GyroData(t, np.column_stack(d))
 
 
 def read_star(path: str | Path) -> StarData:
     """Star stream: ``t, q0..q3`` and optional ``valid`` (0/1), ``head`` (int).
 
-    Time must increase within each head (heads may share instants)."""
-    path = Path(path)
-    cols = _read_columns(path)
-    t, *q = _require(path, cols, STAR_COLUMNS)
-    quat = _check_quaternions(path, np.column_stack(q))
+    An invalid row (``valid`` = 0) may hold any quaternion (0, NaN, not unit): it is kept as read and
+    no estimator uses it; its time must still be finite. Time must increase within each head (heads
+    may share instants)."""
+    table = _read_table(Path(path))
+    (t,) = _require(table, ("t",))
     valid = None
-    if "valid" in cols:
-        (v,) = _require(path, cols, ("valid",))
+    if "valid" in table.cols:
+        (v,) = _require(table, ("valid",))
         bad = np.nonzero((v != 0) & (v != 1))[0]
         if len(bad):
-            raise TelemetryError(f"{path}: row {bad[0] + 1}, column valid: {v[bad[0]]} is not 0 or 1")
+            raise TelemetryError(f"{table.at(int(bad[0]))}, column valid: {v[bad[0]]} is not 0 or 1")
         valid = v.astype(bool)
+    q = np.column_stack(_require(table, STAR_COLUMNS[1:], rows=valid))
+    quat = _check_quaternions(table, q, rows=valid)
     head = None
-    if "head" in cols:
-        (h,) = _require(path, cols, ("head",))
+    if "head" in table.cols:
+        (h,) = _require(table, ("head",))
         if np.any(h != np.round(h)):
             i = int(np.nonzero(h != np.round(h))[0][0])
-            raise TelemetryError(f"{path}: row {i + 1}, column head: {h[i]} is not an integer")
+            raise TelemetryError(f"{table.at(i)}, column head: {h[i]} is not an integer")
         head = h.astype(np.int64)
     for hd in np.unique(head) if head is not None else [None]:
-        sel = np.ones(len(t), bool) if hd is None else head == hd
-        idx = np.nonzero(sel)[0]
-        d = np.diff(t[idx])
-        bad = np.nonzero(d <= 0)[0]
-        if len(bad):
-            row = idx[bad[0] + 1] + 1
-            raise TelemetryError(f"{path}: row {row}, column t: time does not increase (head {hd})")
+        idx = np.arange(len(t)) if hd is None else np.nonzero(head == hd)[0]
+        _check_increasing(table, t, idx, "" if hd is None else f" within head {hd}")
     return StarData.from_arrays(t, quat, valid, head)
 
 
@@ -259,85 +268,24 @@ def check_same_clock(gyro: GyroData, star: StarData, gyro_path: str | Path, star
 
 def read_truth(path: str | Path) -> TruthData:
     """Truth stream: ``t, q0..q3, wx, wy, wz`` (simulation)."""
-    path = Path(path)
-    t, *rest = _require(path, _read_columns(path), TRUTH_COLUMNS)
-    _check_increasing(path, t)
-    q = _check_quaternions(path, np.column_stack(rest[:4]))
+    table = _read_table(Path(path))
+    t, *rest = _require(table, TRUTH_COLUMNS)
+    _check_increasing(table, t)
+    q = _check_quaternions(table, np.column_stack(rest[:4]))
     return TruthData(t, q, np.column_stack(rest[4:]))
 
 
 def read_estimate(path: str | Path) -> EstimateData:
     """Estimate stream: ``t, q0..q3, wx, wy, wz, bx, by, bz`` (+ optional ``sx, sy, sz`` 1σ [rad])."""
-    path = Path(path)
-    cols = _read_columns(path)
-    t, *rest = _require(path, cols, ESTIMATE_COLUMNS)
-    _check_increasing(path, t)
-    q = _check_quaternions(path, np.column_stack(rest[:4]))
-    sigma = np.column_stack(_require(path, cols, SIGMA_COLUMNS)) if "sx" in cols else None
+    table = _read_table(Path(path))
+    t, *rest = _require(table, ESTIMATE_COLUMNS)
+    _check_increasing(table, t)
+    q = _check_quaternions(table, np.column_stack(rest[:4]))
+    sigma = np.column_stack(_require(table, SIGMA_COLUMNS)) if "sx" in table.cols else None
     return EstimateData(t, q, np.column_stack(rest[4:7]), np.column_stack(rest[7:10]), sigma=sigma)
 
 
 # ----------------------------------------------------------------------------------------- writing
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yields a temporary path beside ``path``; renames it over ``path`` only if the block succeeds.
-
-    The file gets the usual permissions (0666 less the umask), not mkstemp's owner-only 0600; an
-    unusable target raises :class:`OutputPathError` naming ``path`` (never the temporary name)."""
-    path = check_output_file(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        os.chmod(tmp_path, default_mode())
-        yield tmp_path
-        try:
-            os.replace(tmp_path, path)
-        except OSError as exc:
-            raise OutputPathError(f"{path}: cannot be written ({exc.strerror})") from None
-    finally:
-        if tmp_path.exists():
-            tmp_path.unlink()
-
-
-@contextlib.contextmanager
-def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yields a temporary directory beside ``path``; only if the block succeeds is every file in it
-    moved into ``path`` (created if missing; other files already there are kept), each by an atomic
-    rename. A failure part-way leaves ``path`` as it was (no partial set of outputs)."""
-    path = check_output_dir(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
-    try:
-        os.chmod(tmp, default_mode(directory=True))  # mkdtemp's 0700 would become path's mode
-        yield tmp
-        if not path.exists():
-            os.replace(tmp, path)
-            return
-        _move_into(tmp, path)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-
-
-def _move_into(src: Path, dst: Path) -> None:
-    """Moves every entry of ``src`` into the existing directory ``dst``, merging subdirectories
-    that exist on both sides (a second ``demo`` into the same folder replaces its figures/)."""
-    for entry in sorted(src.iterdir()):
-        target = dst / entry.name
-        if entry.is_dir() and target.is_dir():
-            _move_into(entry, target)
-        else:
-            os.replace(entry, target)
-
-
-def default_mode(directory: bool = False) -> int:
-    """The permissions a plain ``open``/``mkdir`` would give (0666 or 0777 less the umask)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return (0o777 if directory else 0o666) & ~mask
 
 
 def write_table(path: str | Path, columns: Sequence[str], data: np.ndarray, int_columns: Sequence[str] = ()) -> None:

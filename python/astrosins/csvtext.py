@@ -1,0 +1,143 @@
+"""The text layer of the CSV readers: bytes to text, text to rows, and the checks that need the
+text itself (encoding, binary data, ragged rows, a last line cut by an interrupted write or copy).
+
+Every message starts with ``file:line:`` (the header is line 1) or names the byte offset (from 0,
+as ``cmp`` and hex editors count) where the text is not UTF-8.
+
+A cut last line (docs/faults.md): a complete CSV file ends with a line break (every writer we know
+of adds one: numpy, pandas, the csv module, spreadsheets), so only a file that does **not** is
+suspected, and only its last line, which is where a cut falls. That line is refused when it has
+fewer fields than the header, when its last value is not a number (``5.44e-``), or when that value
+is written more briefly than the same column in the rows above it (up to :data:`NEIGHBOURS`):
+without an exponent where they all have one (``5.44`` of ``5.44e-05``), with fewer exponent digits
+(``5.44e-0``), or with fewer mantissa digits than the shortest of those written like it
+(``0.3763`` under 17-digit values). A complete value written like its neighbours always passes; a
+hand-made file whose last value is legitimately shorter is refused with a hint to end the file with
+a line break. A cut that falls exactly on a line break removes whole rows and cannot be seen.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+from io import StringIO
+from pathlib import Path
+
+
+class TelemetryError(ValueError):
+    """A telemetry file that cannot be used as it is; the message names file, row and column."""
+
+
+_BOM = b"\xef\xbb\xbf"
+#: Rows above the last one whose writing of a column the last value is compared with.
+NEIGHBOURS = 50
+_DECIMAL = re.compile(r"^\s*[+-]?(?P<mant>\d+\.?\d*|\.\d+)(?:[eE][+-]?(?P<exp>\d+))?\s*$")
+
+
+def _line_of(raw: bytes, offset: int) -> int:
+    return raw.count(b"\n", 0, offset) + 1
+
+
+def decode(path: Path, raw: bytes, error: type[ValueError] = TelemetryError) -> str:
+    """UTF-8 text of ``raw`` (a leading byte-order mark dropped); else ``error`` naming the byte."""
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise error(f"{path}: UTF-16 text (byte-order mark at byte offset 0); save the file as UTF-8")
+    if raw[:4] == b"PAR1":
+        raise error(f"{path}: a Parquet file (it starts with PAR1), not CSV text; name it .parquet")
+    start = len(_BOM) if raw.startswith(_BOM) else 0
+    nul = raw.find(b"\x00", start)
+    if nul >= 0:
+        raise error(f"{path}:{_line_of(raw, nul)}: byte offset {nul}: a NUL byte, binary data, not text")
+    try:
+        return raw[start:].decode("utf-8")
+    except UnicodeDecodeError as exc:
+        off = start + exc.start
+        raise error(
+            f"{path}:{_line_of(raw, off)}: byte offset {off}: byte 0x{raw[off]:02X} is not UTF-8 text "
+            f"({exc.reason}); save the file as UTF-8"
+        ) from None
+
+
+def parse(path: Path, text: str) -> tuple[list[str], list[list[str]], list[int]]:
+    """(header, data rows, the file line where each row starts); blank lines are not rows.
+
+    Raises :class:`TelemetryError` for an empty file, a line the csv module cannot parse, a row
+    whose field count differs from the header's, and a cut last line (module doc)."""
+    reader = csv.reader(StringIO(text, newline=""))
+    rows: list[list[str]] = []
+    lines: list[int] = []
+    last_is_data = False
+    try:
+        try:
+            header = [h.strip() for h in next(reader)]
+        except StopIteration:
+            raise TelemetryError(f"{path}: empty file (no header row)") from None
+        prev = reader.line_num
+        for r in reader:
+            start, prev = prev + 1, reader.line_num
+            last_is_data = any(c.strip() for c in r)
+            if last_is_data:
+                rows.append(r)
+                lines.append(start)
+    except csv.Error as exc:
+        raise TelemetryError(f"{path}:{reader.line_num}: not a CSV line ({exc})") from None
+    cut_end = last_is_data and not text.endswith(("\n", "\r"))
+    width = len(header)
+    for i, r in enumerate(rows):
+        if len(r) != width:
+            if cut_end and i == len(rows) - 1 and len(r) < width:
+                raise TelemetryError(
+                    f"{path}:{lines[i]}: row {i + 1}, column {header[len(r)]}: missing; the last line has "
+                    f"{len(r)} of {width} fields and the file does not end with a line break (cut short?)"
+                )
+            raise TelemetryError(f"{path}:{lines[i]}: row {i + 1} has {len(r)} fields, the header has {width}")
+    if cut_end and width:
+        _check_last_value(path, header[-1], rows, lines)
+    return header, rows, lines
+
+
+def _shape(token: str) -> tuple[int, int | None] | None:
+    """(mantissa digits, exponent digits or None) of a decimal literal; None for anything else."""
+    m = _DECIMAL.match(token)
+    if m is None:
+        return None
+    exp = m.group("exp")
+    return sum(c.isdigit() for c in m.group("mant")), None if exp is None else len(exp)
+
+
+def looks_cut(token: str, above: list[str]) -> str | None:
+    """Why ``token`` (the last value of a file without a final line break) looks cut when the same
+    column reads ``above`` in the rows before it; None when it looks complete."""
+    try:
+        float(token)
+    except ValueError:
+        return "is not a complete number"
+    shape = _shape(token)
+    shapes = [s for s in (_shape(a) for a in above) if s is not None]
+    if shape is None or not shapes:
+        return None
+    digits, exp = shape
+    exps = [e for _, e in shapes]
+    if all(e is not None for e in exps):
+        if exp is None:
+            return "has no exponent where every row above has one"
+        if exp < min(e for e in exps if e is not None):
+            return "has fewer exponent digits than the rows above"
+    if exp is None:
+        plain = [d for d, e in shapes if e is None]
+        if plain and digits < min(plain):
+            return f"has {digits} digits where the rows above have at least {min(plain)}"
+    return None
+
+
+def _check_last_value(path: Path, column: str, rows: list[list[str]], lines: list[int]) -> None:
+    token = rows[-1][-1]
+    above = [r[-1] for r in rows[-1 - NEIGHBOURS : -1]]
+    why = looks_cut(token, above)
+    if why is not None:
+        example = f" (e.g. {above[-1].strip()!r})" if above else ""
+        raise TelemetryError(
+            f"{path}:{lines[-1]}: row {len(rows)}, column {column}: {token.strip()!r} {why}{example}, and the file "
+            "does not end with a line break: the last line looks cut (if the value is complete, end the file "
+            "with a line break)"
+        )
