@@ -114,15 +114,16 @@ def test_directory_given_for_a_json_or_toml_file(tmp_path: Path, option: str) ->
 
 
 def test_scale_error_of_one_half_is_refused_by_the_reader(tmp_path: Path) -> None:
-    # 0.5 passed the reader's "> 0.5" check and the core then said "calibration must be finite and ≥ 0".
+    # 0.5 passed the reader's "> 0.5" check and the core then said "calibration must be finite and ≥ 0";
+    # now anything beyond the plausible 1 % is refused (docs/faults.md).
     from astrosins.calibrate import CalibrationFileError, read_calibration_json
 
     p = tmp_path / "cal.json"
     p.write_text('{"scale_error": 0.5, "misalignment_rad": [0, 0, 0]}')
-    with pytest.raises(CalibrationFileError, match=r"cal\.json: key 'scale_error': \|0\.5\| must be below 0\.5"):
+    with pytest.raises(CalibrationFileError, match=r"cal\.json: key 'scale_error': m = 0\.5 \(50 %\) is beyond"):
         read_calibration_json(p)
-    p.write_text('{"scale_error": 0.4999, "misalignment_rad": [0, 0, 0]}')
-    assert read_calibration_json(p).scale_error == 0.4999
+    p.write_text('{"scale_error": 0.01, "misalignment_rad": [0, 0, 0]}')
+    assert read_calibration_json(p).scale_error == 0.01
 
 
 def test_native_calibration_error_names_the_limit() -> None:

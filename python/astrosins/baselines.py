@@ -30,6 +30,7 @@ from astrosins.telemetry import (
     StarData,
     Telemetry,
 )
+from astrosins.validate import checked_inputs
 
 RAD_PER_ARCSEC = math.pi / 180.0 / 3600.0
 #: Chi-square(3) 99.9 % quantile, the default NIS gate (scipy.stats.chi2.ppf(0.999, 3)).
@@ -277,6 +278,7 @@ def run_mekf_detailed(
     smooth: bool = False,
 ) -> MekfResult:
     """:func:`run_mekf` / :func:`run_smoother` with every diagnostic (NIS per star sample, covariance)."""
+    gyro, star, initial_quaternion = checked_inputs(gyro, star, initial_quaternion)
     config = config or MekfConfig()
     config.validate()
     noise = noise or SensorNoise.paper_default()

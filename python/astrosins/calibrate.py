@@ -36,6 +36,7 @@ import numpy as np
 
 from astrosins import _native, attitude
 from astrosins.telemetry import Calibration, GyroData, StarData
+from astrosins.validate import checked_inputs
 
 # "rigid" (the default) is the joint least squares of (m, Δ, b) of eq. (1); "joint" the linear least
 # squares of M = (1 − m)S^Δ and c = −M b; "paper" the modulus ratio and QUEST of §8.
@@ -43,8 +44,15 @@ METHODS = ("rigid", "joint", "paper")
 ARCSEC_PER_RAD = 180.0 * 3600.0 / math.pi
 RAD_PER_DEG = math.pi / 180.0
 FORMAT = "astrosins-calibration/1"
-# |m| beyond 0.5 is not a scale error but a broken file (the gyro would read half or double).
-MAX_ABS_SCALE_ERROR = 0.5
+# A calibration file is refused beyond these: the gyros and star trackers astrosins is for (FOG, RLG
+# or HRG units of an Earth-observation satellite) have scale errors of 1e-5..1e-3 and mounting
+# misalignments of arcseconds to arcminutes; 1 % or 1° is far outside, a wrong file or a wrong unit
+# (a misalignment in arcsec read as rad), and an estimator run with it would be wrong without a word.
+MAX_PLAUSIBLE_SCALE_ERROR = 0.01
+MAX_PLAUSIBLE_MISALIGNMENT_RAD = math.radians(1.0)
+# Consecutive gyro rows more than this many Tq apart are lost increments; the calibration integrates
+# every increment (astrosins-calib alignment.rs, MAX_GYRO_STEP_FACTOR), so it refuses a gap.
+GYRO_GAP_FACTOR = 1.5
 # The stored quaternion and rotation vector must describe one rotation: 1e-9 rad (2e-4 arcsec)
 # is far below any calibration accuracy and far above the rounding of 17-digit JSON numbers.
 QUAT_CONSISTENCY_TOL_RAD = 1e-9
@@ -87,6 +95,15 @@ class CalibrationFileError(ValueError):
     """A calibration JSON file that cannot be used; the message names the file and the key."""
 
 
+class CalibrationInputError(ValueError):
+    """Telemetry the calibration cannot use; ``stream`` (``"gyro"`` or ``"star"``) and the 1-based
+    ``row`` say where, so a caller that knows the file prefixes it (``f"{path}: {exc}"``)."""
+
+    def __init__(self, stream: str, row: int, message: str) -> None:
+        super().__init__(f"{stream} row {row} {message}")
+        self.stream, self.row = stream, row
+
+
 def _jsonable(x: Any) -> Any:
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
@@ -110,11 +127,28 @@ def _single_stream(star: StarData) -> None:
         )
 
 
+def _check_no_gap(gyro: GyroData) -> None:
+    """Refuses lost increments here, with a 1-based row (the core names a 0-based one)."""
+    dt = np.diff(gyro.t)
+    tq = float(np.median(dt))
+    gaps = np.nonzero(dt > GYRO_GAP_FACTOR * tq)[0]
+    if len(gaps):
+        k = int(gaps[0]) + 1
+        raise CalibrationInputError(
+            "gyro",
+            k + 1,
+            f"(t = {gyro.t[k]:.6f} s) follows t = {gyro.t[k - 1]:.6f} s: a gap in the increments (Tq = {tq:.6f} s); "
+            "the calibration integrates every increment and cannot bridge missing ones",
+        )
+
+
 def calibrate_report(gyro: GyroData, star: StarData, config: CalibrationConfig | None = None) -> dict[str, Any]:
     """Both estimators, the rate series and the observability analysis as the native dicts
     (``rates``, ``observability``, ``paper``, ``joint``, ``config``). Bad input raises ValueError."""
+    gyro, star, _ = checked_inputs(gyro, star)
     cfg = config or CalibrationConfig()
     _single_stream(star)
+    _check_no_gap(gyro)
     return _native.calibrate_gyro(
         np.ascontiguousarray(gyro.t, dtype=np.float64),
         np.ascontiguousarray(gyro.dtheta, dtype=np.float64),
@@ -201,9 +235,32 @@ def calibration_to_dict(cal: Calibration) -> dict[str, Any]:
     }
 
 
+def check_plausible(cal: Calibration, where: str = "calibration") -> None:
+    """Refuses |m| > :data:`MAX_PLAUSIBLE_SCALE_ERROR` or |Δ| > :data:`MAX_PLAUSIBLE_MISALIGNMENT_RAD`
+    (:class:`CalibrationFileError` naming the key and the value)."""
+    m = float(cal.scale_error)
+    if not abs(m) <= MAX_PLAUSIBLE_SCALE_ERROR:
+        raise CalibrationFileError(
+            f"{where}: key 'scale_error': m = {m:.6g} ({100 * m:.4g} %) is beyond the plausible "
+            f"±{100 * MAX_PLAUSIBLE_SCALE_ERROR:g} % (a gyro scale error is 1e-5..1e-3)"
+        )
+    d = np.asarray(cal.misalignment_rad, dtype=np.float64)
+    norm = float(np.linalg.norm(d))
+    if not norm <= MAX_PLAUSIBLE_MISALIGNMENT_RAD:
+        raise CalibrationFileError(
+            f"{where}: key 'misalignment_rad': {d.tolist()} (|Δ| = {math.degrees(norm):.6g}° = "
+            f"{norm * ARCSEC_PER_RAD:.6g} arcsec) is beyond the plausible "
+            f"{math.degrees(MAX_PLAUSIBLE_MISALIGNMENT_RAD):g}° (a mounting misalignment is arcseconds to "
+            "arcminutes; radians expected)"
+        )
+
+
 def write_calibration_json(path: str | Path, cal: Calibration) -> None:
-    """Writes the calibration JSON atomically (temporary file in the same directory, then rename)."""
+    """Writes the calibration JSON atomically (temporary file in the same directory, then rename).
+    A calibration that :func:`read_calibration_json` would refuse (:func:`check_plausible`) is not written."""
     from astrosins.io import atomic_path
+
+    check_plausible(cal, f"{path}: not written")
 
     text = json.dumps(calibration_to_dict(cal), indent=2, allow_nan=False)
     with atomic_path(path) as tmp:
@@ -225,11 +282,13 @@ def _numbers(path: Path, doc: dict[str, Any], key: str, n: int) -> list[float]:
 
 def read_calibration_json(path: str | Path) -> Calibration:
     """Reads and validates a calibration JSON; errors name the file and the key."""
-    from astrosins.io import check_input_file
+    from astrosins.io import TelemetryError, check_input_file, read_text
 
     path = check_input_file(path)
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc = json.loads(read_text(path))
+    except TelemetryError as exc:  # not UTF-8 text: names the byte offset
+        raise CalibrationFileError(str(exc)) from None
     except json.JSONDecodeError as exc:
         raise CalibrationFileError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(doc, dict):
@@ -239,12 +298,9 @@ def read_calibration_json(path: str | Path) -> Calibration:
     m = doc["scale_error"]
     if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(float(m)):
         raise CalibrationFileError(f"{path}: key 'scale_error': expected a finite number, got {m!r}")
-    if abs(float(m)) >= MAX_ABS_SCALE_ERROR:  # the core accepts |m| < 0.5 only (astrosins-core sins.rs)
-        raise CalibrationFileError(
-            f"{path}: key 'scale_error': |{m}| must be below {MAX_ABS_SCALE_ERROR} to be a scale error"
-        )
     d = _numbers(path, doc, "misalignment_rad", 3)
     cal = Calibration(float(m), (d[0], d[1], d[2]), dict(doc.get("stats", {})))
+    check_plausible(cal, str(path))
     if "misalignment_quaternion" in doc:
         q = np.array(_numbers(path, doc, "misalignment_quaternion", 4))
         if abs(float(np.linalg.norm(q)) - 1.0) > QUAT_NORM_TOL:

@@ -266,7 +266,10 @@ def calibrate(
         s = io.read_star(star)
         io.check_same_clock(g, s, gyro, star)
         # The rigid joint least-squares estimate is written; the others are shown beside it.
-        result = cal_mod.calibrate(g, s, method="rigid")
+        try:
+            result = cal_mod.calibrate(g, s, method="rigid")
+        except cal_mod.CalibrationInputError as exc:
+            raise ValueError(f"{gyro if exc.stream == 'gyro' else star}: {exc}") from None
         cal_mod.write_calibration_json(out, result)
     table = Table(title=f"Gyro calibration ({result.stats['sample_count']} rate samples)")
     table.add_column("quantity")

@@ -14,6 +14,7 @@ import numpy as np
 
 from astrosins.config import EstimatorConfig
 from astrosins.telemetry import Calibration, EstimateData, GyroData, StarData
+from astrosins.validate import checked_inputs
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +95,8 @@ def retime_star(
     when within Tq/2 of τ (other rows are left to the SINS's own handling). Rows already on the
     clock (within :data:`ON_CLOCK_TOL_S`), invalid or non-unit rows and rows outside the gyro span
     are returned unchanged. ``bias_rad_s``: a bias estimate added to the corrected rate (b^g sign)."""
-    if len(gyro) < 2 or len(star) == 0:
+    gyro, star, _ = checked_inputs(gyro, star)
+    if len(star) == 0:
         return star
     cal = calibration or Calibration()
     target, mask = _retime_targets(gyro, star, to_grid_s)
@@ -137,8 +139,9 @@ def run(
     config = config or EstimatorConfig()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
+    gyro, star, initial_quaternion = checked_inputs(gyro, star, initial_quaternion)
     n_retimed = 0
-    if star is not None and len(star) and len(gyro) >= 2:
+    if star is not None and len(star):
         to_grid = None
         if method == "sins":
             from astrosins import sins

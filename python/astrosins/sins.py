@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike
 
 from astrosins import _native
 from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
+from astrosins.validate import checked_inputs
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -180,20 +181,14 @@ def run_sins_with_counters(
     initial_quaternion: ArrayLike | None = None,
 ) -> tuple[EstimateData, dict[str, int]]:
     """As :func:`run_sins`, also returning the estimator's event counters (bad samples, resets, …)."""
+    gyro, star, q0 = checked_inputs(gyro, star, initial_quaternion)
     cfg = config or SinsConfig()
     noise = noise or SensorNoise.paper_default()
     cal = calibration or Calibration()
-    q0 = None
-    if initial_quaternion is not None:
-        q0 = np.asarray(initial_quaternion, dtype=np.float64).reshape(-1)
-        if q0.shape != (4,):
-            raise ValueError(f"initial_quaternion: expected 4 numbers, got shape {q0.shape}")
     if star is None and q0 is None:
         raise ValueError("run_sins without star data is pure inertial propagation: give initial_quaternion")
     t = np.ascontiguousarray(gyro.t, dtype=np.float64)
     d = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
-    if len(t) < 2:
-        raise ValueError("gyro data: at least two samples are needed")
     tq = cfg.tq_s if cfg.tq_s is not None else gyro.tq_s
     to = cfg.to_s if cfg.to_s is not None else infer_to_s(star, tq)
     if star is None:

@@ -4,7 +4,7 @@
 use crate::arrays::{check_cols, from_rows, row};
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::math::Quat;
-use astrosins_core::retime::{retime_batch, GyroSpan};
+use astrosins_core::retime::{retime_batch, GyroSpan, RetimeError, MAX_SPAN_INCREMENTS};
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -12,7 +12,8 @@ use pyo3::prelude::*;
 /// Star row k, measured at `t_star[k]`, carried to `t_target[k]` where `mask[k]` (other rows are
 /// copied): `Λ(t_target) = Λ(t_star) ∘ R(t_star → t_target)` from the increments `dtheta` (gyro
 /// axes, over `(t_gyro[s−1], t_gyro[s]]`) corrected with (m, Δ) and `bias_rad_s` added. Returns the
-/// (M, 4) quaternions; a `ValueError` names the (0-based) star row outside the gyro span.
+/// (M, 4) quaternions; a `ValueError` names the star row (counted from 1, as every message of
+/// astrosins) that cannot be carried.
 #[pyfunction]
 #[pyo3(signature = (t_gyro, dtheta, t_star, q_star, t_target, mask, *, scale_error, misalignment_rad, bias_rad_s))]
 #[allow(clippy::too_many_arguments)]
@@ -50,9 +51,25 @@ fn retime_star<'py>(
         let span = GyroSpan::new(&tg, &inc, &cal, bias_rad_s)?;
         retime_batch(&span, &ts, &q, &tt, &mk, &mut out)
     });
-    res.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    res.map_err(|e| PyValueError::new_err(message(&e)))?;
     let rows: Vec<[f64; 4]> = out.iter().map(|q| q.0).collect();
     Ok(from_rows(&rows).into_pyarray(py))
+}
+
+/// The core's message with the star row counted from 1 (the core's `index` is 0-based).
+fn message(e: &RetimeError) -> String {
+    match *e {
+        RetimeError::OutOfSpan { index } => {
+            format!("retime: star row {}: instant outside the gyro increments' time span", index + 1)
+        }
+        RetimeError::SpanTooLong { index } => {
+            format!("retime: star row {}: more than {MAX_SPAN_INCREMENTS} increments to the target", index + 1)
+        }
+        RetimeError::BadQuaternion { index } => {
+            format!("retime: star row {}: not a finite unit quaternion", index + 1)
+        }
+        RetimeError::Length | RetimeError::GyroTime => e.to_string(),
+    }
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
