@@ -43,6 +43,9 @@ __all__ = [
 # A quaternion written with 7+ significant digits is unit to ~1e-7; beyond 1e-6 it is not a rotation.
 QUAT_NORM_TOL = 1e-6
 
+# Head indices are small integers (−1 = the combined AS); beyond this a value is not one.
+MAX_HEAD_INDEX = 2**31 - 1
+
 GYRO_COLUMNS = ("t", "dtheta_x", "dtheta_y", "dtheta_z")
 STAR_COLUMNS = ("t", "q0", "q1", "q2", "q3")
 STAR_OPTIONAL = ("valid", "head")
@@ -124,10 +127,12 @@ def _read_parquet(path: Path) -> _Table:
     import pyarrow.parquet as pq
 
     try:
+        _check_header(path, pq.read_schema(path).names)
         parquet = pq.read_table(path)
+    except TelemetryError:
+        raise
     except Exception as exc:  # pyarrow raises several types (and MemoryError) for a malformed file
-        raise TelemetryError(f"{path}: not a readable Parquet file ({exc})") from None
-    _check_header(path, parquet.column_names)
+        raise TelemetryError(f"{path}: not a readable Parquet file ({_one_line(exc)})") from None
     table = _Table(path, {}, None)
     for name in parquet.column_names:
         column = parquet.column(name)
@@ -139,9 +144,15 @@ def _read_parquet(path: Path) -> _Table:
         try:
             values = np.asarray(column.to_numpy(zero_copy_only=False))
         except Exception as exc:  # e.g. a dictionary of another type
-            raise TelemetryError(f"{path}: column {name}: cannot be read as numbers ({exc})") from None
+            raise TelemetryError(f"{path}: column {name}: cannot be read as numbers ({_one_line(exc)})") from None
         table.cols[name] = _floats(table, name, values)
     return table
+
+
+def _one_line(exc: BaseException, limit: int = 200) -> str:
+    """A library's message on one line (pyarrow's span several), cut to ``limit`` characters."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def _check_header(path: Path, header: Sequence[str]) -> None:
@@ -202,7 +213,8 @@ def _check_quaternions(table: _Table, q: F64, rows: np.ndarray | None = None) ->
     """Unit quaternions (on ``rows`` when given), renormalised; other rows are returned as read."""
     use = np.ones(len(q), dtype=bool) if rows is None else rows
     n = np.ones(len(q))
-    n[use] = np.linalg.norm(q[use], axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):  # a huge component gives an inf norm: refused below
+        n[use] = np.linalg.norm(q[use], axis=1)
     bad = np.nonzero(np.abs(n - 1.0) > QUAT_NORM_TOL)[0]
     if len(bad):
         i = int(bad[0])
@@ -242,9 +254,10 @@ def read_star(path: str | Path) -> StarData:
     head = None
     if "head" in table.cols:
         (h,) = _require(table, ("head",))
-        if np.any(h != np.round(h)):
-            i = int(np.nonzero(h != np.round(h))[0][0])
-            raise TelemetryError(f"{table.at(i)}, column head: {h[i]} is not an integer")
+        bad = np.nonzero((h != np.round(h)) | (np.abs(h) > MAX_HEAD_INDEX))[0]
+        if len(bad):
+            i = int(bad[0])
+            raise TelemetryError(f"{table.at(i)}, column head: {h[i]} is not a head index (an integer)")
         head = h.astype(np.int64)
     for hd in np.unique(head) if head is not None else [None]:
         idx = np.arange(len(t)) if hd is None else np.nonzero(head == hd)[0]

@@ -32,6 +32,8 @@ from astrosins.telemetry import F64, GyroData, StarData
 
 #: Integers up to this magnitude convert to float64 exactly.
 MAX_EXACT_INT = 2**53
+#: Head indices are small integers (−1 = the combined AS).
+MAX_HEAD_INDEX = 2**31 - 1
 
 
 class InputArrayError(ValueError):
@@ -117,8 +119,9 @@ def check_star(star: StarData, name: str = "star") -> StarData:
     _finite(f"{name}.t", t)
     _finite(f"{name}.q", q, rows=valid)
     _finite(f"{name}.head", h)
-    if np.any(h != np.round(h)):
-        i = int(np.nonzero(h != np.round(h))[0][0])
+    bad = np.nonzero((h != np.round(h)) | (np.abs(h) > MAX_HEAD_INDEX))[0]
+    if len(bad):
+        i = int(bad[0])
         raise InputArrayError(f"{name}.head[{i}] is {h[i]}: a head index is an integer")
     head = h.astype(np.int64)
     for hd in np.unique(head):
