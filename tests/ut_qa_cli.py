@@ -168,7 +168,7 @@ def test_unreachable_scheduler_fails_fast() -> None:
 
     spec = mc.CampaignSpec(resolve_scenario("paper"), 1)
     # Port 1 on the loopback: nothing listens there; the timeout bounds the wait.
-    with pytest.raises(ValueError, match=r"cannot connect to the Dask scheduler 'tcp://127\.0\.0\.1:1'"):
+    with pytest.raises(ValueError, match=r"Dask scheduler 'tcp://127\.0\.0\.1:1': nothing listens at 127\.0\.0\.1:1"):
         mc.run_campaign(spec, scheduler="tcp://127.0.0.1:1", connect_timeout_s=0.5)
 
 

@@ -5,13 +5,16 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 
 from astrosins import __version__
 from astrosins.estimate import METHODS  # light (numpy only): the help texts list the real choices
+
+if TYPE_CHECKING:
+    from astrosins.mcstore import RunStore
 
 app = typer.Typer(
     name="astrosins",
@@ -285,59 +288,96 @@ def calibrate(
     console.print(f"wrote {out}")
 
 
+#: Exit code of a campaign that stopped before its end (scheduler lost, workers gone): resumable.
+EXIT_INTERRUPTED = 4
+EXIT_CTRL_C = 130
+#: A campaign estimated longer than this needs --yes; one estimated longer than a minute says how long.
+MONTECARLO_CONFIRM_S = 3600.0
+MONTECARLO_SAY_ESTIMATE_S = 60.0
+
+
 @app.command()
 def montecarlo(
-    scenario: Annotated[str, typer.Argument(help="Scenario TOML, or 'paper' / 'agile' for an embedded one.")],
-    runs: Annotated[int, typer.Option(help="Number of runs (seeds seed0 … seed0 + runs − 1).")] = 100,
-    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("montecarlo"),
+    scenario: Annotated[
+        str | None, typer.Argument(help="Scenario TOML, or 'paper' / 'agile' for an embedded one (not with --resume).")
+    ] = None,
+    runs: Annotated[
+        int | None, typer.Option(help="Number of runs (seeds seed0 … seed0 + runs − 1). [default: 100]")
+    ] = None,
+    out: Annotated[Path | None, typer.Option(help="Output directory. [default: montecarlo]")] = None,
     scheduler: Annotated[
         str | None,
         typer.Option(
             help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster); "
-            "fails after a connection timeout."
+            "an address that is not a Dask scheduler is refused within seconds."
         ),
     ] = None,
     workers: Annotated[int | None, typer.Option(help="Local cluster worker processes (default: CPU count).")] = None,
-    seed0: Annotated[int, typer.Option(help="Seed of the first run.")] = 1,
-    methods: Annotated[str, typer.Option(help=f"Comma-separated estimators ({', '.join(METHODS)}).")] = "sins,mekf",
-    calibration: Annotated[str, typer.Option(help="estimated (offline calibration first), true, or none.")] = (
-        "estimated"
-    ),
+    seed0: Annotated[int | None, typer.Option(help="Seed of the first run. [default: 1]")] = None,
+    methods: Annotated[
+        str | None, typer.Option(help=f"Comma-separated estimators ({', '.join(METHODS)}). [default: sins,mekf]")
+    ] = None,
+    calibration: Annotated[
+        str | None, typer.Option(help="estimated (offline calibration first), true, or none. [default: estimated]")
+    ] = None,
+    resume: Annotated[
+        Path | None,
+        typer.Option(help="Finish the campaign in this directory (its own settings; finished runs are kept)."),
+    ] = None,
+    yes: Annotated[bool, typer.Option("--yes", help="Start a campaign estimated to take more than an hour.")] = False,
 ) -> None:
-    """Monte Carlo campaign on Dask: a local cluster by default, or the named scheduler."""
+    """Monte Carlo campaign on Dask: a local cluster by default, or the named scheduler. Each run is
+    saved as it arrives (DIR/runs/); a campaign that stops is finished with --resume DIR."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
     from rich.table import Table
 
-    from astrosins import io
+    from astrosins import dask_endpoint
     from astrosins import montecarlo as mc
-    from astrosins.simulate import resolve_scenario
 
     with _user_errors("montecarlo"):
-        io.check_output_dir(out)
-        spec = mc.CampaignSpec(
-            resolve_scenario(scenario),
-            runs,
-            seed0=seed0,
-            methods=tuple(m.strip() for m in methods.split(",") if m.strip()),
-            calibration=calibration,
-        )
+        store, out = _campaign_store(scenario, runs, out, seed0, methods, calibration, resume)
+    spec = store.spec
+
+    def on_estimate(seconds: float, n_workers: int) -> None:  # said before a campaign of a minute or more
+        if seconds >= MONTECARLO_SAY_ESTIMATE_S and (yes or seconds <= MONTECARLO_CONFIRM_S):  # else refused
+            console.print(f"{spec.runs} runs: about {mc.format_duration(seconds)} on {n_workers} Dask workers")
+
     with (
         _user_errors("montecarlo"),
+        dask_endpoint.quiet_logs(),
         Progress(
             "[progress.description]{task.description}",
             BarColumn(),
             MofNCompleteColumn(),
             TimeElapsedColumn(),
             console=console,
+            transient=True,
         ) as bar,
     ):
-        task = bar.add_task("Monte Carlo runs", total=runs)
-        campaign = mc.run_campaign(
-            spec, scheduler=scheduler, n_workers=workers, on_progress=lambda d, _n: bar.update(task, completed=d)
-        )
+        task = bar.add_task("Monte Carlo runs", total=spec.runs, completed=len(store.rows()))
+        try:
+            campaign = mc.run_campaign(
+                spec,
+                scheduler=scheduler,
+                n_workers=workers,
+                store=store,
+                max_wall_s=None if yes else MONTECARLO_CONFIRM_S,
+                on_estimate=on_estimate,
+                on_progress=lambda d, _n: bar.update(task, completed=d),
+            )
+        except mc.CampaignTooLong as exc:
+            raise ValueError(f"{exc}; add --yes to start it") from None
+        except mc.CampaignInterrupted as exc:
+            bar.stop()
+            typer.echo(
+                f"astrosins montecarlo: {exc}; the finished runs are kept in {store.runs_dir}; "
+                f"finish with: astrosins montecarlo --resume {out}",
+                err=True,
+            )
+            raise typer.Exit(EXIT_CTRL_C if exc.reason == "interrupted" else EXIT_INTERRUPTED) from None
     with _user_errors("montecarlo"):
         paths = mc.write_campaign(campaign, out)
-    table = Table(title=f"{runs} runs on {campaign.workers} Dask workers, {campaign.wall_s:.1f} s")
+    table = Table(title=f"{spec.runs} runs on {campaign.workers} Dask workers, {campaign.wall_s:.1f} s")
     for col in ("metric", "mean", "std", "median", "p95", "max"):
         table.add_column(col, justify="right" if col != "metric" else "left")
     for key, st in campaign.stats.items():
@@ -346,6 +386,44 @@ def montecarlo(
         table.add_row(key, *(f"{st[c]:.4g}" for c in ("mean", "std", "median", "p95", "max")))
     _wide_console().print(table)
     console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
+
+
+def _campaign_store(
+    scenario: str | None,
+    runs: int | None,
+    out: Path | None,
+    seed0: int | None,
+    methods: str | None,
+    calibration: str | None,
+    resume: Path | None,
+) -> tuple[RunStore, Path]:
+    """The run store of ``montecarlo``: the one in ``--resume DIR``, or a fresh one for the arguments."""
+    from astrosins import io
+    from astrosins import montecarlo as mc
+    from astrosins.mcstore import RunStore
+    from astrosins.simulate import resolve_scenario
+
+    if resume is not None:
+        settings = {"SCENARIO": scenario, "--runs": runs, "--seed0": seed0, "--methods": methods}
+        given = [name for name, value in {**settings, "--calibration": calibration}.items() if value is not None]
+        if given:
+            raise ValueError(f"--resume {resume}: the campaign's own settings are used; drop {', '.join(given)}")
+        if out is not None and out.resolve() != resume.resolve():
+            raise ValueError(f"--resume {resume} writes there; drop --out {out}")
+        io.check_output_dir(resume)
+        return RunStore.open(resume), resume
+    if scenario is None:
+        raise ValueError("give a SCENARIO (a TOML file, 'paper' or 'agile'), or --resume DIR")
+    out = Path("montecarlo") if out is None else out
+    io.check_output_dir(out)
+    spec = mc.CampaignSpec(
+        resolve_scenario(scenario),
+        100 if runs is None else runs,
+        seed0=1 if seed0 is None else seed0,
+        methods=tuple(m.strip() for m in (methods or "sins,mekf").split(",") if m.strip()),
+        calibration=calibration or "estimated",
+    )
+    return RunStore.create(out, spec), out
 
 
 @app.command("export-aem")

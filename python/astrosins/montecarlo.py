@@ -8,6 +8,7 @@ the Dask task overhead stays small next to the ≈50 ms a run costs.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -19,10 +20,18 @@ from typing import Any
 
 import numpy as np
 
+from astrosins.mcstore import RunStore
+
 CALIBRATION_MODES = ("estimated", "true", "none")
 DEFAULT_METHODS = ("sins", "mekf")
 # A named scheduler that does not answer within this time is an error (Dask's own default is 30 s).
 CONNECT_TIMEOUT_S = 10.0
+# Runs per Dask task at most (a run costs ≈0.05–0.2 s): a lost scheduler costs at most one batch per worker.
+MAX_BATCH = 10
+# How often the campaign loop looks at its futures; a scheduler without a worker for this long stops it.
+POLL_S = 1.0
+NO_WORKER_TIMEOUT_S = 30.0
+CLOSE_TIMEOUT_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -116,10 +125,38 @@ def statistics(rows: Sequence[dict[str, float]]) -> dict[str, dict[str, float]]:
     return out
 
 
-def _batches(spec: CampaignSpec, n_workers: int) -> list[list[int]]:
-    seeds = list(range(spec.seed0, spec.seed0 + spec.runs))
-    size = max(1, min(25, math.ceil(spec.runs / (4 * max(n_workers, 1)))))
-    return [seeds[i : i + size] for i in range(0, len(seeds), size)]
+def _batches(seeds: Sequence[int], n_workers: int) -> list[list[int]]:
+    """Batches of at most :data:`MAX_BATCH` runs, about four per worker: few Dask tasks, and little
+    lost (one batch per worker) when the scheduler goes."""
+    size = max(1, min(MAX_BATCH, math.ceil(len(seeds) / (4 * max(n_workers, 1)))))
+    return [list(seeds[i : i + size]) for i in range(0, len(seeds), size)]
+
+
+class CampaignTooLong(ValueError):
+    """The campaign is estimated to take longer than allowed; nothing was started."""
+
+    def __init__(self, estimate_s: float, runs: int, first_run_s: float, workers: int, limit_s: float) -> None:
+        self.estimate_s, self.limit_s = estimate_s, limit_s
+        super().__init__(
+            f"the campaign is estimated at {format_duration(estimate_s)} ({runs} runs × {first_run_s:.3g} s, the "
+            f"first run's measured time, / {workers} worker{'s' if workers != 1 else ''}), more than "
+            f"{format_duration(limit_s)}"
+        )
+
+
+class CampaignInterrupted(RuntimeError):
+    """The campaign stopped before its end (scheduler lost, workers gone, interrupted); the runs
+    that finished are in the store (``done`` of ``total``)."""
+
+    def __init__(self, reason: str, done: int, total: int) -> None:
+        self.reason, self.done, self.total = reason, done, total
+        super().__init__(f"{reason} after {done} of {total} runs")
+
+
+def format_duration(s: float) -> str:
+    if s < 120:
+        return f"{s:.0f} s"
+    return f"{s / 60:.0f} min" if s < 7200 else f"{s / 3600:.1f} h"
 
 
 def run_campaign(
@@ -129,47 +166,158 @@ def run_campaign(
     n_workers: int | None = None,
     connect_timeout_s: float = CONNECT_TIMEOUT_S,
     on_progress: Callable[[int, int], None] | None = None,
+    store: RunStore | None = None,
+    max_wall_s: float | None = None,
+    on_estimate: Callable[[float, int], None] | None = None,
 ) -> Campaign:
-    """Runs the campaign on Dask: ``scheduler`` (an address such as ``tcp://host:8786``) when given,
-    else a local cluster of ``n_workers`` processes (default: the CPU count). A scheduler that cannot be
-    reached within ``connect_timeout_s`` raises ``ValueError`` naming it."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    """Runs the campaign on Dask: ``scheduler`` (an address such as ``tcp://host:8786``, checked by
+    :func:`astrosins.dask_endpoint.probe`) when given, else a local cluster of ``n_workers``
+    processes (default: the CPU count).
+
+    With a ``store`` every run is saved as it arrives and runs already there are not repeated
+    (resume). The first run to do is measured in this process: ``on_estimate(seconds, workers)``
+    gets the estimated wall time, and beyond ``max_wall_s`` :class:`CampaignTooLong` is raised
+    before anything starts. A lost scheduler, workers that die or leave, or Ctrl-C raise
+    :class:`CampaignInterrupted`; a bad address raises :class:`~astrosins.dask_endpoint.SchedulerError`."""
+    from dask.distributed import Client, LocalCluster
+
+    from astrosins import dask_endpoint
 
     if n_workers is not None and n_workers < 1:
         raise ValueError(f"n_workers = {n_workers}: at least one worker process")
+    if scheduler is not None and not scheduler.strip():
+        raise dask_endpoint.SchedulerError("the Dask scheduler address is empty (give tcp://host:8786, or none)")
     t0 = time.perf_counter()
+    rows = dict(store.rows()) if store is not None else {}
+    todo = [s for s in range(spec.seed0, spec.seed0 + spec.runs) if s not in rows]
+    client = dask_endpoint.connect(scheduler, connect_timeout_s) if scheduler else None
     cluster = None
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout=connect_timeout_s)
-        except (OSError, TimeoutError) as exc:
-            raise ValueError(
-                f"cannot connect to the Dask scheduler {scheduler!r} within {connect_timeout_s:g} s ({exc})"
-            ) from None
-        except (ValueError, TypeError) as exc:
-            raise ValueError(f"Dask scheduler address {scheduler!r}: {exc} (e.g. tcp://host:8786)") from None
-    else:
-        n = n_workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
     try:
-        workers = len(client.scheduler_info().get("workers", {})) or (n_workers or 1)
-        batches = _batches(spec, workers)
-        futures = [client.submit(run_batch, spec, b, pure=False) for b in batches]
-        rows: list[dict[str, float]] = []
-        done = 0
-        for fut in as_completed(futures):
-            batch_rows = fut.result()
-            rows += batch_rows
-            done += len(batch_rows)
-            if on_progress:
-                on_progress(done, spec.runs)
+        workers = (
+            _wait_for_workers(client, NO_WORKER_TIMEOUT_S) if client is not None else n_workers or os.cpu_count() or 1
+        )
+        if todo:
+            first_t0 = time.perf_counter()
+            first = run_one(spec, todo[0])
+            first_s = time.perf_counter() - first_t0
+            estimate_s = first_s * (len(todo) - 1) / workers
+            if on_estimate is not None:
+                on_estimate(estimate_s, workers)
+            if max_wall_s is not None and estimate_s > max_wall_s:
+                raise CampaignTooLong(estimate_s, len(todo), first_s, workers, max_wall_s)
+            _keep(first, rows, store, on_progress, spec.runs)
+            todo = todo[1:]
+        if todo:
+            if client is None:
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+                client = Client(cluster)
+            _run_batches(client, spec, _batches(todo, workers), rows, store, on_progress)
+    except KeyboardInterrupt:
+        raise CampaignInterrupted("interrupted", len(rows), spec.runs) from None
     finally:
-        client.close()
-        if cluster is not None:
+        _close(client, cluster)
+    ordered = [rows[s] for s in sorted(rows)]
+    return Campaign(spec, ordered, statistics(ordered), time.perf_counter() - t0, workers)
+
+
+def _keep(
+    row: dict[str, float],
+    rows: dict[int, dict[str, float]],
+    store: RunStore | None,
+    on_progress: Callable[[int, int], None] | None,
+    total: int,
+) -> None:
+    if store is not None:
+        store.save(row)
+    rows[int(row["seed"])] = row
+    if on_progress:
+        on_progress(len(rows), total)
+
+
+def _run_batches(
+    client: Any,
+    spec: CampaignSpec,
+    batches: list[list[int]],
+    rows: dict[int, dict[str, float]],
+    store: RunStore | None,
+    on_progress: Callable[[int, int], None] | None,
+) -> None:
+    """Submits the batches and keeps each run as its batch arrives (module doc of :mod:`astrosins.mcstore`)."""
+    from concurrent.futures import CancelledError
+
+    from dask.distributed import KilledWorker, wait
+    from distributed.comm import CommClosedError
+
+    pending = [client.submit(run_batch, spec, b, pure=False) for b in batches]
+    lost = (CancelledError, CommClosedError, OSError)
+    where = getattr(client.scheduler, "address", "")
+    idle_s = 0.0
+    while pending:
+        try:
+            done, not_done = wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            done, not_done = set(), set(pending)
+        except lost as exc:
+            raise CampaignInterrupted(
+                f"lost the Dask scheduler {where} ({_reason(exc)})", len(rows), spec.runs
+            ) from None
+        for fut in done:
+            try:
+                batch = fut.result()
+            except lost as exc:
+                raise CampaignInterrupted(
+                    f"lost the Dask scheduler {where} ({_reason(exc)})", len(rows), spec.runs
+                ) from None
+            except KilledWorker as exc:
+                raise CampaignInterrupted(
+                    f"Dask workers died running a batch ({_reason(exc)})", len(rows), spec.runs
+                ) from None
+            for row in batch:
+                _keep(row, rows, store, on_progress, spec.runs)
+        pending = list(not_done)
+        idle_s = 0.0 if done else idle_s + POLL_S
+        if idle_s >= NO_WORKER_TIMEOUT_S and not _n_workers(client):
+            raise CampaignInterrupted(f"no Dask worker for {NO_WORKER_TIMEOUT_S:g} s", len(rows), spec.runs)
+
+
+def _reason(exc: BaseException) -> str:
+    from concurrent.futures import CancelledError
+
+    if isinstance(exc, CancelledError):  # Dask cancels every future when the connection is lost
+        return "connection lost"
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 120 else text[:119] + "…"
+
+
+def _n_workers(client: Any) -> int:
+    """Threads of the scheduler's workers (each runs one batch at a time); 0 when it cannot say."""
+    try:
+        return int(sum(client.nthreads().values()))
+    except Exception:  # the scheduler is gone: no worker either
+        return 0
+
+
+def _wait_for_workers(client: Any, timeout_s: float) -> int:
+    """The named scheduler's worker threads, waiting up to ``timeout_s`` for the first to join."""
+    deadline = time.monotonic() + timeout_s
+    while (n := _n_workers(client)) == 0:
+        if time.monotonic() > deadline:
+            from astrosins.dask_endpoint import SchedulerError
+
+            where = getattr(client.scheduler, "address", "")
+            raise SchedulerError(f"the Dask scheduler {where} has no worker (waited {timeout_s:g} s)")
+        time.sleep(POLL_S / 4)
+    return n
+
+
+def _close(client: Any, cluster: Any) -> None:
+    """Closes what was opened, quickly and quietly even when the scheduler is gone."""
+    if client is not None:
+        with contextlib.suppress(Exception):
+            client.close(timeout=CLOSE_TIMEOUT_S)
+    if cluster is not None:
+        with contextlib.suppress(Exception):
             cluster.close()
-    rows.sort(key=lambda r: r["seed"])
-    return Campaign(spec, rows, statistics(rows), time.perf_counter() - t0, workers)
 
 
 def write_campaign(campaign: Campaign, out_dir: str | Path) -> dict[str, Path]:
