@@ -43,7 +43,7 @@ def fault_row(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[FaultR
                 "part": part,
                 "fault": fault,
                 "detection": detection,
-                "recovery": _strip_tmp(recovery, tmp_path),
+                "recovery": _portable(recovery, tmp_path, request.config),
                 "cost": cost,
                 "test": request.node.nodeid,
             }
@@ -53,8 +53,12 @@ def fault_row(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[FaultR
     request.node.stash[_ROWS] = rows
 
 
-def _strip_tmp(text: str, tmp_path: Path) -> str:
-    return re.sub(re.escape(str(tmp_path)) + r"/?", "", text)
+def _portable(text: str, tmp_path: Path, config: pytest.Config) -> str:
+    """A message as the docs show it: no temporary directories, no loopback port numbers."""
+    text = re.sub(re.escape(str(tmp_path)) + r"/?", "", text)
+    base = str(config._tmp_path_factory.getbasetemp())  # type: ignore[attr-defined]
+    text = re.sub(re.escape(base) + r"/[^/\s]+/", "", text)
+    return re.sub(r"127\.0\.0\.1:\d+", "127.0.0.1:PORT", text)
 
 
 @pytest.hookimpl(hookwrapper=True)

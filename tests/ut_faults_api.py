@@ -112,7 +112,7 @@ def test_initial_quaternion_is_checked(tel: Telemetry) -> None:
         sins.run_sins(tel.gyro, None, initial_quaternion=[1.0, 0.0, 0.0])
 
 
-def test_invalid_rows_may_hold_nan_through_the_api(tel: Telemetry) -> None:
+def test_invalid_rows_may_hold_nan_through_the_api(tel: Telemetry, fault_row: FaultRow) -> None:
     s = tel.star
     valid = s.valid.copy()
     valid[30:40] = False
@@ -122,6 +122,9 @@ def test_invalid_rows_may_hold_nan_through_the_api(tel: Telemetry) -> None:
         a = ENTRY_POINTS[entry](tel.gyro, StarData(s.t, s.q, valid, s.head))
         b = ENTRY_POINTS[entry](tel.gyro, StarData(s.t, q, valid, s.head))
         np.testing.assert_array_equal(a.q, b.q)
+    fault_row(
+        PART, "NaN quaternions in invalid star rows", "finite check on valid rows only", "accepted; estimates identical"
+    )
 
 
 def _layouts(a: np.ndarray) -> dict[str, np.ndarray]:

@@ -234,15 +234,16 @@ def test_implausible_calibration_is_refused_naming_key_and_value(
         fault_row(PART, "calibration JSON with a 10 rad misalignment", "|Δ| ≤ 1°, |m| ≤ 1 %", str(exc.value))
 
 
-def test_plausibility_limits_are_inclusive(tmp_path: Path) -> None:
+def test_plausibility_limits_are_inclusive(tmp_path: Path, fault_row: FaultRow) -> None:
     # |m| = 1 % and |Δ| = 1° (about an oblique axis) are still read; the writer refuses what the reader would.
     d = MAX_PLAUSIBLE_MISALIGNMENT_RAD * np.array([0.6, 0.0, 0.8])
     cal = Calibration(-MAX_PLAUSIBLE_SCALE_ERROR, (float(d[0]), float(d[1]), float(d[2])))
     write_calibration_json(tmp_path / "ok.json", cal)
     assert read_calibration_json(tmp_path / "ok.json").scale_error == -MAX_PLAUSIBLE_SCALE_ERROR
-    with pytest.raises(CalibrationFileError, match=r"bad\.json: not written: key 'scale_error'"):
+    with pytest.raises(CalibrationFileError, match=r"bad\.json: not written: key 'scale_error'") as exc:
         write_calibration_json(tmp_path / "bad.json", Calibration(0.4, (0.0, 0.0, 0.0)))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.json"]
+    fault_row(PART, "an implausible calibration to be written (m = 0.4)", "the reader's limits", str(exc.value))
 
 
 # ------------------------------------------------------------------------- rows counted from 1
@@ -296,14 +297,17 @@ def test_parquet_null_and_date_columns_are_named(tmp_path: Path) -> None:
         io.read_gyro(p)
 
 
-def test_retime_binding_rows_are_one_based() -> None:
+def test_retime_binding_rows_are_one_based(fault_row: FaultRow) -> None:
     from astrosins import _native
 
     g = _gyro_with_gap(n=64, after=64)
     ts = np.array([0.5, 99.0])
     q = np.tile([1.0, 0.0, 0.0, 0.0], (2, 1))
-    with pytest.raises(ValueError, match="retime: star row 2: instant outside"):
+    with pytest.raises(ValueError, match="retime: star row 2: instant outside") as exc:
         _native.retime_star(
             g.t, g.dtheta, ts, q, ts + 0.01, np.array([True, True]),
             scale_error=0.0, misalignment_rad=[0.0, 0.0, 0.0], bias_rad_s=[0.0, 0.0, 0.0],
         )  # fmt: skip
+    fault_row(
+        PART, "star sample outside the gyro span at retiming (native API)", "the core's span check", str(exc.value)
+    )

@@ -124,7 +124,7 @@ def test_lost_scheduler_keeps_results_and_resume_equals_uninterrupted(tmp_path: 
     )
 
 
-def test_campaign_rows_arrive_in_the_store_and_resume_in_process(tmp_path: Path) -> None:
+def test_campaign_rows_arrive_in_the_store_and_resume_in_process(tmp_path: Path, fault_row: FaultRow) -> None:
     # Ctrl-C after the 5th row: the rows so far are on disk; resuming gives the full, identical set.
     store = RunStore.create(tmp_path / "mc", _spec(8))
 
@@ -138,6 +138,13 @@ def test_campaign_rows_arrive_in_the_store_and_resume_in_process(tmp_path: Path)
     done = mc.run_campaign(store.spec, n_workers=1, store=RunStore.open(tmp_path / "mc"))
     serial = [mc.run_one(_spec(8), s) for s in range(7, 15)]
     assert _rows_without_costs(done.rows) == _rows_without_costs(serial)
+    fault_row(
+        PART,
+        "Ctrl-C during a campaign",
+        "KeyboardInterrupt in the campaign loop",
+        f"exit {cli.EXIT_CTRL_C}, the runs so far kept; resumed, the rows equal an uninterrupted campaign's",
+        "5 of 8 runs kept",
+    )
 
 
 @contextmanager
@@ -260,20 +267,29 @@ def test_campaign_beyond_an_hour_needs_yes(
     assert len(np.genfromtxt(out / "runs.csv", delimiter=",", names=True)) == 3
 
 
-def test_unfinished_campaign_is_not_overwritten_and_resume_keeps_its_settings(tmp_path: Path) -> None:
+def test_unfinished_campaign_is_not_overwritten_and_resume_keeps_its_settings(
+    tmp_path: Path, fault_row: FaultRow
+) -> None:
     out = tmp_path / "mc"
     store = RunStore.create(out, _spec(5))
     store.save(mc.run_one(store.spec, 7))
     r = runner.invoke(app, ["montecarlo", "paper", "--runs", "5", "--out", str(out), *SPEC_ARGS])
     assert r.exit_code == cli.EXIT_BAD_INPUT and "holds an unfinished campaign (4 of 5 runs left)" in r.output
+    (line,) = _lines(r.output)
+    fault_row(PART, "a new campaign into a directory holding an unfinished one", "campaign.json and runs/", line)
     r = runner.invoke(app, ["montecarlo", "--resume", str(out), "--runs", "9"])
     assert r.exit_code == cli.EXIT_BAD_INPUT and "drop --runs" in r.output
     r = runner.invoke(app, ["montecarlo", "--resume", str(tmp_path)])
     assert r.exit_code == cli.EXIT_BAD_INPUT and "not a Monte Carlo campaign directory" in r.output
 
 
-def test_scheduler_without_worker_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(mc, "NO_WORKER_TIMEOUT_S", 1.0)
+def test_scheduler_without_worker_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fault_row: FaultRow
+) -> None:
+    monkeypatch.setattr(mc, "NO_WORKER_TIMEOUT_S", 1.0)  # 30 s in use
     with dask_scheduler(tmp_path, workers=0) as (address, _):
-        with pytest.raises(ValueError, match=r"has no worker \(waited 1 s\)"):
+        with pytest.raises(ValueError, match=r"has no worker \(waited 1 s\)") as exc:
             mc.run_campaign(_spec(2), scheduler=address)
+    fault_row(
+        PART, "a scheduler without a worker (waiting 1 s here, 30 s in use)", "worker threads polled", str(exc.value)
+    )

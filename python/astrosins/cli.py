@@ -138,7 +138,7 @@ def simulate(
         try:
             tel = sim.simulate(scenario)
         except sim.ScenarioError as e:
-            where = f"{scenario}: " if scenario is not None else ""
+            where = f"{scenario}: " if scenario is not None and not str(e).startswith(str(scenario)) else ""
             raise ValueError(f"{where}{e}; nothing was written") from None
         paths = sim.write_telemetry(tel, out, fmt)
     table = Table(title=f"{tel.meta['name']}: segment plan (max |ω| of the truth)")

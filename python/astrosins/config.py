@@ -82,11 +82,11 @@ def load_config(path: str | Path | None) -> EstimatorConfig:
     """Reads an estimator configuration TOML (None → the defaults)."""
     if path is None:
         return EstimatorConfig()
-    from astrosins.io import check_input_file
+    from astrosins.io import check_input_file, read_text
 
     path = check_input_file(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(read_text(path, ConfigError))  # names the file and byte if not UTF-8
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
     unknown = sorted(set(data) - set(TABLES))

@@ -68,15 +68,17 @@ def check_input_file(path: str | os.PathLike[str]) -> Path:
     return path
 
 
-def read_text(path: str | os.PathLike[str]) -> str:
-    """The text of a UTF-8 file (a byte-order mark dropped); bytes that are not UTF-8 text raise
-    :class:`TelemetryError` naming the file, line and byte offset."""
-    path = check_input_file(path)
+def read_text(path: str | os.PathLike[str], error: type[ValueError] = TelemetryError) -> str:
+    """The text of a UTF-8 file (a byte-order mark dropped); a missing file or bytes that are not
+    UTF-8 text raise ``error`` naming the file (and the line and byte offset)."""
     try:
+        path = check_input_file(path)
         raw = path.read_bytes()
+    except TelemetryError as exc:
+        raise error(str(exc)) from None
     except OSError as exc:
-        raise TelemetryError(f"{path}: cannot be read ({exc.strerror})") from None
-    return csvtext.decode(path, raw)
+        raise error(f"{path}: cannot be read ({exc.strerror})") from None
+    return csvtext.decode(path, raw, error)
 
 
 # ----------------------------------------------------------------------------------------- reading

@@ -156,7 +156,7 @@ class CampaignInterrupted(RuntimeError):
 def format_duration(s: float) -> str:
     if s < 120:
         return f"{s:.0f} s"
-    return f"{s / 60:.0f} min" if s < 7200 else f"{s / 3600:.1f} h"
+    return f"{s / 60:.0f} min" if s < 3600 else f"{s / 3600:.1f} h"
 
 
 def run_campaign(

@@ -86,10 +86,11 @@ def resolve_scenario(scenario: ScenarioLike) -> str:
     path = Path(scenario)
     if str(scenario) in EMBEDDED_SCENARIOS and not path.exists():
         return scenario_text(str(scenario))
-    try:
-        return path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ScenarioError(f"cannot read scenario file {path}: {e.strerror or e}") from e
+    if not path.is_file():
+        raise ScenarioError(
+            f"{path}: cannot read the scenario file ({'a directory' if path.is_dir() else 'no such file'})"
+        )
+    return io.read_text(path, ScenarioError)  # names the file (and the byte offset if not UTF-8)
 
 
 def _toml_literal(key: str, v: Any) -> str:
