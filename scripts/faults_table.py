@@ -111,15 +111,15 @@ def main() -> int:
     else:
         rows = collect(fault_test_files())
     text = DOC.read_text(encoding="utf-8")
-    new = update(text, rows)
     if args.check:
-        missing, extra = documented(new) - documented(text), documented(text) - documented(new)
+        tested = {(slug(r["part"]), _cell(r["fault"])) for r in rows}
+        missing, extra = tested - documented(text), documented(text) - tested
         for part, fault in sorted(missing):
             print(f"tested but not in docs/faults.md ({part}): {fault}")
         for part, fault in sorted(extra):
             print(f"in docs/faults.md without a passing test ({part}): {fault}")
         return 1 if missing or extra else 0
-    DOC.write_text(new, encoding="utf-8")
+    DOC.write_text(update(text, rows), encoding="utf-8")
     print(f"docs/faults.md: {len(rows)} faults in {len({r['part'] for r in rows})} parts")
     return 0
 
