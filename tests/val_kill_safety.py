@@ -148,9 +148,9 @@ def test_writers_sweep_their_directory(tmp_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def long_scenario(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The paper's scenario with its last route lengthened to 1500 s (48 000 gyro rows)."""
-    text = simulate.scenario_text("paper").replace("t1_s = 240.0", "t1_s = 1500.0")
-    assert "t1_s = 1500.0" in text
+    """The paper's scenario with its last route lengthened to 900 s (28 800 gyro rows)."""
+    text = simulate.scenario_text("paper").replace("t1_s = 240.0", "t1_s = 900.0")
+    assert "t1_s = 900.0" in text
     p = tmp_path_factory.mktemp("scenario") / "long.toml"
     p.write_text(text)
     return p

@@ -169,17 +169,15 @@ def _check_header(path: Path, header: Sequence[str]) -> None:
 
 def _floats(table: _Table, column: str, values: np.ndarray) -> np.ndarray:
     """A column as float64; the first value that is not a number is named with row and column."""
-    if values.dtype.kind in "fiu":
-        return values.astype(np.float64)
-    for i, v in enumerate(values):
-        try:
-            float(v)
-        except (TypeError, ValueError, OverflowError):
-            raise TelemetryError(f"{table.at(i)}, column {column}: {v!r} is not a number") from None
     try:
         return values.astype(np.float64)
     except (TypeError, ValueError, OverflowError) as exc:
-        raise TelemetryError(f"{table.path}: column {column}: not numbers ({exc})") from None
+        for i, v in enumerate(values):
+            try:
+                float(v)
+            except (TypeError, ValueError, OverflowError):
+                raise TelemetryError(f"{table.at(i)}, column {column}: {v!r} is not a number") from None
+        raise TelemetryError(f"{table.path}: column {column}: not numbers ({_one_line(exc)})") from None
 
 
 def _require(table: _Table, names: Sequence[str], rows: np.ndarray | None = None) -> list[np.ndarray]:
