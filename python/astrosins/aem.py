@@ -137,16 +137,16 @@ def load_estimate(path: str | Path) -> EstimateData:
     (:func:`astrosins.io.read_header`), else the method from the file name and the epoch from the
     ``meta.json`` of a telemetry directory (:func:`directory_epoch`)."""
     path = Path(path)
-    cols = tio._read_columns(path)
-    t, *q = tio._require(path, cols, ("t", "q0", "q1", "q2", "q3"))
-    tio._check_increasing(path, t)
-    quat = tio._check_quaternions(path, np.column_stack(q))
+    table = tio._read_table(path)
+    t, *q = tio._require(table, ("t", "q0", "q1", "q2", "q3"))
+    tio._check_increasing(table, t)
+    quat = tio._check_quaternions(table, np.column_stack(q))
     rate_cols = ("wx", "wy", "wz")
-    present = [c for c in rate_cols if c in cols]
+    present = [c for c in rate_cols if c in table.cols]
     if present and len(present) < 3:
-        missing = ", ".join(c for c in rate_cols if c not in cols)
+        missing = ", ".join(c for c in rate_cols if c not in table.cols)
         raise tio.TelemetryError(f"{path}: has {', '.join(present)} but not {missing} (rates need all three)")
-    omega = np.column_stack(tio._require(path, cols, rate_cols)) if present else np.full((len(t), 3), np.nan)
+    omega = np.column_stack(tio._require(table, rate_cols)) if present else np.full((len(t), 3), np.nan)
     meta = tio.read_header(path)
     method = meta.get("method") or method_from_name(path)
     epoch = meta.get("epoch") or directory_epoch(path)

@@ -28,6 +28,7 @@ from astrosins.telemetry import (
     TelemetryMeta,
 )
 from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG, from_si
+from astrosins.validate import checked_inputs
 
 #: Chi-square(3) 99.9 % quantile, the default NIS gate (scipy.stats.chi2.ppf(0.999, 3)).
 CHI2_3DOF_999: float = float(_native.CHI2_3DOF_999)
@@ -282,6 +283,7 @@ def run_mekf_detailed(
     smooth: bool = False,
 ) -> MekfResult:
     """:func:`run_mekf` / :func:`run_smoother` with every diagnostic (NIS per star sample, covariance)."""
+    gyro, star, initial_quaternion = checked_inputs(gyro, star, initial_quaternion)
     config = config or MekfConfig()
     config.validate()
     noise = noise or SensorNoise.paper_default()

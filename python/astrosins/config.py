@@ -32,7 +32,7 @@ from typing import Any
 
 from astrosins import _toml as tomllib
 from astrosins.baselines import MekfConfig
-from astrosins.io import check_input_file
+from astrosins.io import check_input_file, read_text
 from astrosins.sins import SinsConfig
 from astrosins.telemetry import Calibration, SensorNoise, Telemetry
 from astrosins.units import RAD_PER_ARCSEC
@@ -114,7 +114,7 @@ def load_config(path: str | Path | None) -> EstimatorConfig:
         return EstimatorConfig()
     path = check_input_file(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(read_text(path, ConfigError))  # names the file and byte if not UTF-8
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
     unknown = sorted(set(data) - set(TABLES))
