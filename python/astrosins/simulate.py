@@ -51,7 +51,7 @@ __all__ = [
 ]
 
 #: Scenarios shipped inside the package (``python/astrosins/scenarios/<name>.toml``).
-EMBEDDED_SCENARIOS = ("paper", "agile")
+EMBEDDED_SCENARIOS = ("paper", "agile", "agile-jitter")
 
 ScenarioLike = str | os.PathLike[str] | None
 DEG_PER_RAD = 180.0 / math.pi
@@ -66,7 +66,7 @@ class ScenarioError(ValueError):
 
 
 def scenario_text(name: str) -> str:
-    """The TOML text of an embedded scenario (``"paper"`` or ``"agile"``)."""
+    """The TOML text of an embedded scenario (``"paper"``, ``"agile"`` or ``"agile-jitter"``)."""
     if name not in EMBEDDED_SCENARIOS:
         raise ScenarioError(f"no embedded scenario {name!r}; choose one of {EMBEDDED_SCENARIOS}")
     return resources.files("astrosins").joinpath("scenarios").joinpath(f"{name}.toml").read_text(encoding="utf-8")

@@ -257,6 +257,20 @@ fn partial_rotation_and_rate_are_consistent() {
 }
 
 #[test]
+fn step_quaternion_series_equals_the_closed_form() {
+    // The per-step quaternion is summed from its series below 0.1 rad: the same as sin/cos to ε.
+    for e in [1e-9, 1e-6, 1e-4, 1e-3, 0.01, 0.05, 0.0999, 0.1001, 0.3] {
+        let w = vec3::scale([0.48, -0.6, 0.64], e);
+        let s = Algorithm::TwoSample.step(&[w, w]).unwrap();
+        let q = s.rotation();
+        let r = Quat::from_rotvec(s.rotation_vector());
+        for i in 0..4 {
+            assert!((q.0[i] - r.0[i]).abs() <= 2.0 * f64::EPSILON, "angle {e}: component {i}");
+        }
+    }
+}
+
+#[test]
 fn window_of_wrong_length_or_not_finite_is_refused() {
     for alg in [Algorithm::TwoSample, Algorithm::Smoothed, Algorithm::Causal] {
         let n = alg.window();

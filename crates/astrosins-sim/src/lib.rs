@@ -15,6 +15,7 @@
 
 pub mod error;
 pub mod gyro;
+pub mod jitter;
 pub mod motion;
 pub mod quadrature;
 pub mod rng;
@@ -24,6 +25,7 @@ pub mod truth;
 
 pub use error::ScenarioError;
 pub use gyro::{GyroModel, GyroOutput};
+pub use jitter::JitterTone;
 pub use motion::{Motion, MotionLaw, MotionSegment, SegmentKind};
 pub use scenario::Scenario;
 pub use star::{HeadModel, StarOutput, StarSample};
@@ -35,6 +37,8 @@ use astrosins_core::math::{Quat, Vec3};
 pub const PAPER_SCENARIO: &str = include_str!("../../../python/astrosins/scenarios/paper.toml");
 /// An agile scenario with other b, m, Δ, motion and a 64 Hz gyro.
 pub const AGILE_SCENARIO: &str = include_str!("../../../python/astrosins/scenarios/agile.toml");
+/// The agile scenario with reaction-wheel / solar-array jitter tones (1.7–12 Hz).
+pub const AGILE_JITTER_SCENARIO: &str = include_str!("../../../python/astrosins/scenarios/agile-jitter.toml");
 
 /// Truth samples.
 #[derive(Debug, Clone, Default)]

@@ -18,6 +18,7 @@
 //! uniformly (great-circle interpolation) from `axis_start` to `axis_end`.
 
 use crate::error::ScenarioError;
+use crate::jitter::JitterTone;
 use astrosins_core::math::{vec3, Vec3};
 
 /// Route (|ω| ≤ 0.5 °/s: imaging) or rotational maneuver.
@@ -137,6 +138,8 @@ fn rotate_about(v: Vec3, k: Vec3, theta: f64) -> Vec3 {
 #[derive(Debug, Clone)]
 pub struct Motion {
     segments: Vec<MotionSegment>,
+    /// Jitter tones added to the plan's rate.
+    jitter: Vec<JitterTone>,
     blend_s: f64,
     /// Start w_j of the blend window of join j (between segments j and j + 1).
     window_start: Vec<f64>,
@@ -242,7 +245,23 @@ impl Motion {
                 _ => (0.0, 0.0),
             })
             .collect();
-        Ok(Self { segments, blend_s, window_start, breakpoints, slew_geom })
+        Ok(Self { segments, jitter: Vec::new(), blend_s, window_start, breakpoints, slew_geom })
+    }
+
+    /// The same plan with body-rate jitter tones added to ω(t).
+    pub fn with_jitter(mut self, tones: Vec<JitterTone>) -> Self {
+        self.jitter = tones;
+        self
+    }
+
+    /// The jitter tones.
+    pub fn jitter(&self) -> &[JitterTone] {
+        &self.jitter
+    }
+
+    /// The highest jitter frequency, Hz (0 without jitter).
+    pub fn max_jitter_hz(&self) -> f64 {
+        self.jitter.iter().map(|j| j.frequency_hz).fold(0.0, f64::max)
     }
 
     /// The segments of the plan.
@@ -320,9 +339,19 @@ impl Motion {
         }
     }
 
-    /// True body rate ω(t) in body axes, rad/s.
+    /// True body rate ω(t) in body axes, rad/s: the plan's rate plus the jitter tones.
     #[inline]
     pub fn omega(&self, t: f64) -> Vec3 {
+        let mut w = self.plan_omega(t);
+        for j in &self.jitter {
+            w = vec3::add(w, j.omega(t));
+        }
+        w
+    }
+
+    /// The plan's rate (segments only, without jitter), rad/s.
+    #[inline]
+    pub fn plan_omega(&self, t: f64) -> Vec3 {
         let i = self.segment_index(t);
         let lo = i.saturating_sub(1);
         let hi = (i + 1).min(self.segments.len() - 1);
@@ -345,13 +374,13 @@ impl Motion {
         w
     }
 
-    /// Largest |ω| over [t0, t1] sampled every `dt` s (and at t1), rad/s.
+    /// Largest |ω| of the plan (without jitter) over [t0, t1] sampled every `dt` s (and at t1), rad/s.
     pub fn max_rate(&self, t0: f64, t1: f64, dt: f64) -> f64 {
         let n = ((t1 - t0) / dt).ceil().max(1.0) as usize;
         (0..=n)
             .map(|k| {
                 let t = if k == n { t1 } else { t0 + k as f64 * dt };
-                vec3::norm(self.omega(t))
+                vec3::norm(self.plan_omega(t))
             })
             .fold(0.0, f64::max)
     }

@@ -4,6 +4,7 @@
 
 use crate::error::ScenarioError;
 use crate::gyro::GyroModel;
+use crate::jitter::{self, RawJitter};
 use crate::motion::{Motion, MotionLaw, MotionSegment, SegmentKind, MAX_ROUTE_RATE_RAD_S};
 use crate::star::HeadModel;
 use astrosins_core::math::{vec3, Quat, Vec3, RAD_PER_ARCSEC, RAD_PER_DEG};
@@ -17,6 +18,8 @@ struct RawScenario {
     #[serde(default)]
     truth: RawTruth,
     segment: Vec<RawSegment>,
+    #[serde(default)]
+    jitter: Vec<RawJitter>,
     gyro: RawGyro,
     star: RawStar,
 }
@@ -135,7 +138,7 @@ pub struct Scenario {
     pub tp_s: f64,
     /// Λ(0), body relative to inertial.
     pub initial_quaternion: Quat,
-    /// Magnus steps per Tq for the truth.
+    /// Magnus steps per Tq for the truth (raised for jitter: [`crate::jitter::truth_substeps`]).
     pub substeps_per_tq: u32,
     /// Motion plan.
     pub motion: Motion,
@@ -549,6 +552,9 @@ fn build(raw: RawScenario, text: String) -> Result<Scenario, ScenarioError> {
             }
         }
     }
+    // Jitter tones (added after the route check: the 0.5 °/s limit is on the plan).
+    let motion = motion.with_jitter(jitter::tones(&raw.jitter, tq)?);
+    let substeps = jitter::truth_substeps(substeps, tq, motion.max_jitter_hz());
     // Gyro.
     let g = &raw.gyro;
     let noise_rad =

@@ -193,6 +193,26 @@ fn magnus_high_grades(w1: Vec3, w2: Vec3, w3: Vec3) -> Vec3 {
     vec3::scale(vec3::add(vec3::add(g3, g4), g5), -2.0 / 240.0)
 }
 
+/// Below this squared angle [rad²] the quaternion of a rotation vector is summed from its series.
+const SERIES_ANGLE2: f64 = 0.01;
+
+/// (cos θ/2, sin(θ/2)/θ · φ), θ = |φ|: for θ ≤ 0.1 rad (every gyro step below 180 °/s at 32 Hz)
+/// from the Taylor series in θ² through θ¹⁰ (the first term left out is below 3e-24), else by
+/// [`Quat::from_rotvec`]. No sqrt, sin or cos in the per-sample path.
+#[inline]
+fn quat_of_rotvec(phi: Vec3) -> Quat {
+    let x = vec3::norm2(phi);
+    if x > SERIES_ANGLE2 || x.is_nan() {
+        return Quat::from_rotvec(phi);
+    }
+    // cos(θ/2) = Σ (−1)^n (θ²/4)^n/(2n)!; sin(θ/2)/θ = ½ Σ (−1)^n (θ²/4)^n/(2n+1)!.
+    let y = 0.25 * x;
+    let c = 1.0 - y * (0.5 - y * (1.0 / 24.0 - y * (1.0 / 720.0 - y * (1.0 / 40_320.0 - y / 3_628_800.0))));
+    let k = 0.5
+        * (1.0 - y * (1.0 / 6.0 - y * (1.0 / 120.0 - y * (1.0 / 5040.0 - y * (1.0 / 362_880.0 - y / 39_916_800.0)))));
+    Quat([c, phi[0] * k, phi[1] * k, phi[2] * k])
+}
+
 /// ∫_0^1 (u − ½)^p u^k du for p = 0, 1, 2.
 fn legendre_moment(p: usize, k: usize) -> f64 {
     let k = k as f64;
@@ -253,7 +273,7 @@ impl Step {
     /// ΔΛ_s: Λ_{s+1} = Λ_s ∘ ΔΛ_s.
     #[must_use]
     pub fn rotation(&self) -> Quat {
-        Quat::from_rotvec(self.phi)
+        quat_of_rotvec(self.phi)
     }
 
     /// The step's own increment θ_s.
@@ -303,7 +323,7 @@ impl Step {
     /// The rotation from t_s to t_s + τ·Tq: Λ(t_s + τ Tq) = Λ_s ∘ partial(τ).
     #[must_use]
     pub fn partial(&self, tau: f64) -> Quat {
-        Quat::from_rotvec(self.partial_rotation_vector(tau))
+        quat_of_rotvec(self.partial_rotation_vector(tau))
     }
 
     /// Body rate ω(t_s + τ·Tq) [rad/s] from the rate polynomial (τ clamped to [0, 1]), gyro period
