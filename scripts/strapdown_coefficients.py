@@ -12,8 +12,15 @@ For a window of increments θ_n = ∫ over step n of ω (unit steps, n relative 
 * the weights of the Legendre moments w1, w2, w3 of that polynomial over step 0 (the α's of the
   sixth-order Magnus method of Blanes, Casas & Ros, BIT 40 (2000)).
 Only the standard library (fractions) is used, so the tables are reproducible anywhere.
+
+    python scripts/strapdown_coefficients.py --compare
+
+prints the frequency responses of the candidate designs (docs/integration.md, "Choice").
 """
 
+import cmath
+import math
+import sys
 from fractions import Fraction as F
 from math import factorial
 
@@ -92,7 +99,7 @@ def independent_rows(a: list[list[F]], b: list[F]) -> tuple[list[list[F]], list[
     return keep_a, keep_b
 
 
-def design(nodes: list[int], p: int, q: int) -> list[tuple[int, int, F]]:
+def constraints(nodes: list[int], p: int, q: int) -> tuple[list[tuple[int, int]], list[list[F]], list[F]]:
     pairs = [(i, j) for a, i in enumerate(nodes) for j in nodes[a + 1 :]]
     rows, rhs = [], []
     for k in range(p + 1):
@@ -106,11 +113,118 @@ def design(nodes: list[int], p: int, q: int) -> list[tuple[int, int, F]]:
         rows.append([cr[j - i][k] for i, j in pairs])
         rhs.append(e[k])
     a, b = independent_rows(rows, rhs)
-    # Least norm: c = Aᵀ (A Aᵀ)⁻¹ b.
+    return pairs, a, b
+
+
+def least_norm(a: list[list[F]], b: list[F]) -> list[F]:
+    """c = Aᵀ (A Aᵀ)⁻¹ b (A of full row rank)."""
     g = [[sum(x * y for x, y in zip(r1, r2)) for r2 in a] for r1 in a]
     y = solve(g, b)
-    c = [sum(a[r][m] * y[r] for r in range(len(a))) for m in range(len(pairs))]
+    return [sum(a[r][m] * y[r] for r in range(len(a))) for m in range(len(a[0]))]
+
+
+def design(nodes: list[int], p: int, q: int) -> list[tuple[int, int, F]]:
+    """The least-norm coefficients meeting the conditions (exact rationals)."""
+    pairs, a, b = constraints(nodes, p, q)
+    c = least_norm(a, b)
     return [(i, j, v) for (i, j), v in zip(pairs, c) if v != 0]
+
+
+def null_space(a: list[list[F]]) -> list[list[F]]:
+    """A basis of {x : A x = 0} by exact reduction to row echelon form."""
+    m = [row[:] for row in a]
+    n = len(m[0])
+    piv_cols, r = [], 0
+    for c in range(n):
+        p = next((i for i in range(r, len(m)) if m[i][c] != 0), None)
+        if p is None:
+            continue
+        m[r], m[p] = m[p], m[r]
+        m[r] = [x / m[r][c] for x in m[r]]
+        for i in range(len(m)):
+            if i != r and m[i][c] != 0:
+                f = m[i][c]
+                m[i] = [x - f * y for x, y in zip(m[i], m[r])]
+        piv_cols.append(c)
+        r += 1
+    basis = []
+    for free in (c for c in range(n) if c not in piv_cols):
+        v = [F(0)] * n
+        v[free] = F(1)
+        for i, pc in enumerate(piv_cols):
+            v[pc] = -m[i][free]
+        basis.append(v)
+    return basis
+
+
+def solve_float(a: list[list[float]], b: list[float]) -> list[float]:
+    n = len(b)
+    m = [row[:] + [b[i]] for i, row in enumerate(a)]
+    for i in range(n):
+        p = max(range(i, n), key=lambda r: abs(m[r][i]))
+        m[i], m[p] = m[p], m[i]
+        for r in range(i + 1, n):
+            f = m[r][i] / m[i][i]
+            m[r] = [x - f * y for x, y in zip(m[r], m[i])]
+    x = [0.0] * n
+    for i in reversed(range(n)):
+        x[i] = (m[i][n] - sum(m[i][k] * x[k] for k in range(i + 1, n))) / m[i][i]
+    return x
+
+
+def tone_exact(lam: float) -> complex:
+    """½∫_0^1 (u e^{iλu} − (e^{iλu} − 1)/(iλ)) du, the exact cross term of a constant rate with a tone
+    (composite Simpson, 2000 panels: error below 1e-13)."""
+    n = 2000
+    acc = 0j
+    for m in range(n + 1):
+        u = m / n
+        w = 1 if m in (0, n) else (4 if m % 2 else 2)
+        acc += w * (u * cmath.exp(1j * lam * u) - (cmath.exp(1j * lam * u) - 1) / (1j * lam))
+    return 0.5 * acc / (3 * n)
+
+
+def tone_form(pairs: list[tuple[int, int, F]], lam: float) -> complex:
+    """The form's cross term of a constant rate with a tone: g(λ) Σ c_ij (e^{iλj} − e^{iλi})."""
+    g = (cmath.exp(1j * lam) - 1) / (1j * lam)
+    return g * sum(float(c) * (cmath.exp(1j * lam * j) - cmath.exp(1j * lam * i)) for i, j, c in pairs)
+
+
+def design_minimax_tone(nodes: list[int], p: int, q: int, iterations: int = 300) -> list[tuple[int, int, float]]:
+    """The coefficients meeting the conditions whose constant × tone error, relative to the two-sample
+    algorithm's, has the smallest maximum over f/fg ∈ (0, ½) (Lawson's iteratively reweighted least
+    squares over the null space of the conditions; the conditions hold to rounding)."""
+    pairs, a, b = constraints(nodes, p, q)
+    c0 = [float(x) for x in least_norm(a, b)]
+    basis = [[float(x) for x in v] for v in null_space(a)]
+    lams = [2 * math.pi * (k + 0.5) / 400 for k in range(200)]
+    two = [(-1, 0, F(1, 12))]
+    rows, rhs = [], []
+    for lam in lams:
+        ex = tone_exact(lam)
+        scale = 1.0 / abs(tone_form(two, lam) - ex)
+        base = tone_form([(i, j, c) for (i, j), c in zip(pairs, c0)], lam)
+        cols = [tone_form([(i, j, v) for (i, j), v in zip(pairs, vec)], lam) for vec in basis]
+        rows.append([scale * z for z in cols])
+        rhs.append(scale * (ex - base))
+    w = [1.0 / len(lams)] * len(lams)
+    z = [0.0] * len(basis)
+    for _ in range(iterations):
+        # Weighted normal equations on the real and imaginary parts.
+        k = len(basis)
+        g = [[sum(w[r] * (rows[r][i].conjugate() * rows[r][j]).real for r in range(len(lams))) for j in range(k)] for i in range(k)]
+        h = [sum(w[r] * (rows[r][i].conjugate() * rhs[r]).real for r in range(len(lams))) for i in range(k)]
+        # Directions the tone response does not see stay at the least-norm solution (a tiny ridge).
+        ridge = 1e-12 * max(g[i][i] for i in range(k))
+        for i in range(k):
+            g[i][i] += ridge
+        z = solve_float(g, h)
+        err = [abs(sum(rows[r][i] * z[i] for i in range(k)) - rhs[r]) for r in range(len(lams))]
+        w = [wi * e for wi, e in zip(w, err)]
+        tot = sum(w)
+        w = [wi / tot for wi in w]
+    c = [c0[m] + sum(z[i] * basis[i][m] for i in range(len(basis))) for m in range(len(pairs))]
+    return [(i, j, v) for (i, j), v in zip(pairs, c)]
 
 
 def histopolation(nodes: list[int]) -> list[list[F]]:
@@ -139,32 +253,107 @@ def alphas(nodes: list[int]) -> list[list[F]]:
     return [w1, w2, w3]
 
 
-def lit(x: F) -> str:
+def lit(x: F | float) -> str:
     return repr(float(x)) if x != 0 else "0.0"
 
 
 VARIANTS = {
-    # name: (nodes relative to step 0, exact polynomial degree p, coning orders q)
-    "SMOOTHED": ([-3, -2, -1, 0, 1, 2, 3], 5, 6),
-    "CAUSAL": ([-4, -3, -2, -1, 0], 2, 4),
-    "TWO_SAMPLE": ([-1, 0], 1, 1),
+    # name: (nodes relative to step 0, exact polynomial degree p, coning orders q, minimax tone)
+    "SMOOTHED": ([-3, -2, -1, 0, 1, 2, 3], 5, 6, False),
+    "CAUSAL": ([-5, -4, -3, -2, -1, 0], 2, 5, True),
+    "TWO_SAMPLE": ([-1, 0], 1, 1, False),
 }
 
 
+def taylor_past(d_max: int) -> list[tuple[int, int, F]]:
+    """Coning-optimal cross products θ_{s−d} × θ_s, d = 1..d_max (Miller 1983, Ignagni 1990)."""
+    n = 2 * d_max + 3
+    e = cone_exact(n)
+    rows = [cone_row(d, n) for d in range(1, d_max + 1)]
+    ks = list(range(3, 2 * d_max + 2, 2))
+    c = solve([[rows[j][k] for j in range(d_max)] for k in ks], [e[k] for k in ks])
+    return [(-d, 0, c[d - 1]) for d in range(1, d_max + 1)]
+
+
+def cone_ratio(pairs: list[tuple[int, int, F]], f: float) -> float:
+    """|coning error| / |two-sample coning error| at f = f_cone / f_gyro."""
+    lam = 2 * math.pi * f
+    s2 = math.sin(lam / 2) ** 2
+    ex = lam - math.sin(lam)
+    r = 8 * s2 * sum(float(c) * math.sin((j - i) * lam) for i, j, c in pairs)
+    two = 8 * s2 * math.sin(lam) / 12
+    return abs(r - ex) / abs(two - ex)
+
+
+def tone_ratio(pairs: list[tuple[int, int, F]], f: float) -> float:
+    """|error| / |two-sample error| of the cross term of a constant rate with a tone at f = f_tone/f_gyro."""
+    lam = 2 * math.pi * f
+    ex = tone_exact(lam)
+    return abs(tone_form(pairs, lam) - ex) / abs(tone_form([(-1, 0, F(1, 12))], lam) - ex)
+
+
+def compare() -> None:
+    cands = [
+        ("two-sample (Savage 1998)", [(-1, 0, F(1, 12))], 1, 0),
+        ("past cross products d ≤ 2 (Miller/Ignagni)", taylor_past(2), 1, 0),
+        ("past cross products d ≤ 3", taylor_past(3), 1, 0),
+        ("past cross products d ≤ 4", taylor_past(4), 1, 0),
+        ("rate polynomial, window 5 (s−2..s+2)", design([-2, -1, 0, 1, 2], 4, 0), 4, 2),
+        ("rate polynomial, window 7 (s−3..s+3)", design([-3, -2, -1, 0, 1, 2, 3], 6, 0), 6, 3),
+        ("rate polynomial, causal window 4 (s−3..s)", design([-3, -2, -1, 0], 3, 0), 3, 0),
+        ("designed, window 5 (p = 3, q = 4)", design([-2, -1, 0, 1, 2], 3, 4), 3, 2),
+        ("**smoothed**: designed, window 7 (p = 5, q = 6)", design([-3, -2, -1, 0, 1, 2, 3], 5, 6), 5, 3),
+        ("designed, window s−4..s (p = 2, q = 4), least norm", design([-4, -3, -2, -1, 0], 2, 4), 2, 0),
+        ("designed, window s−4..s (p = 3, q = 4), least norm", design([-4, -3, -2, -1, 0], 3, 4), 3, 0),
+        ("designed, window s−4..s (p = 2, q = 4), minimax tone", design_minimax_tone([-4, -3, -2, -1, 0], 2, 4), 2, 0),
+        ("**causal**: designed, window s−5..s (p = 2, q = 5), minimax tone", design_minimax_tone([-5, -4, -3, -2, -1, 0], 2, 5), 2, 0),
+    ]
+    fs = [1 / 32, 1 / 16, 1 / 8, 1 / 4, 3 / 8]
+    above = [0.25 + 0.25 * k / 40 for k in range(1, 40)]
+    print("| candidate | exact degree | look-ahead | coning ratio at f/fg = 1/32, 1/16, 1/8, 1/4, 3/8 | coning max (1/4, 1/2) | tone ratio at 1/16, 1/4 | tone max (0, 1/2) |")
+    print("|---|---:|---:|---|---:|---|---:|")
+    for name, pairs, p, ahead in cands:
+        cr = ", ".join(f"{cone_ratio(pairs, f):.2g}" for f in fs)
+        cmax = max(cone_ratio(pairs, f) for f in above)
+        tr = ", ".join(f"{tone_ratio(pairs, f):.2g}" for f in (1 / 16, 1 / 4))
+        tmax = max(tone_ratio(pairs, k / 80) for k in range(1, 40))
+        print(f"| {name} | {p} | {ahead} | {cr} | {cmax:.2f} | {tr} | {tmax:.2f} |")
+
+
+def rate_noise() -> None:
+    """Noise gain of the rate polynomial's ω(τ): |weights on the window| relative to θ_s/Tq (gain 1)."""
+    print()
+    print("| rate polynomial | τ = 0 | τ = 0.5 | τ = 1 |")
+    print("|---|---:|---:|---:|")
+    for name, (nodes, *_rest) in VARIANTS.items():
+        mm = histopolation(nodes)
+        gains = []
+        for tau in (F(0), F(1, 2), F(1)):
+            w = [sum(mm[k][j] * tau**k for k in range(len(nodes))) for j in range(len(nodes))]
+            gains.append(math.sqrt(sum(float(x) ** 2 for x in w)))
+        print(f"| {name.lower()} ({nodes[0]}..{nodes[-1]}) | " + " | ".join(f"{g:.2f}" for g in gains) + " |")
+
+
 def main() -> None:
+    if "--compare" in sys.argv:
+        compare()
+        rate_noise()
+        return
     print("//! Generated by `python scripts/strapdown_coefficients.py` (exact rational design, printed as f64);")
     print("//! do not edit. The constraints each table meets are re-checked by tests/val_strapdown.rs.")
     print("#![allow(clippy::excessive_precision, clippy::unreadable_literal)]")
-    for name, (nodes, p, q) in VARIANTS.items():
+    for name, (nodes, p, q, minimax) in VARIANTS.items():
         n = len(nodes)
         # The classical two-sample algorithm is the unique design on two increments.
-        pairs = design(nodes, p, q)
+        pairs: list[tuple[int, int, F | float]] = list(design_minimax_tone(nodes, p, q) if minimax else design(nodes, p, q))
         off = -nodes[0]
+        how = ", smallest largest constant × tone error" if minimax else ", least norm"
         print()
-        print(f"/// {name}: window offsets {nodes[0]}..={nodes[-1]}, exact to degree {p}, coning through λ^{2 * q + 1}.")
+        print(f"/// {name}: window offsets {nodes[0]}..={nodes[-1]}, exact to degree {p}, coning through λ^{2 * q + 1}{how}.")
         print(f"pub const {name}_PAIRS: [(usize, usize, f64); {len(pairs)}] = [")
         for i, j, v in pairs:
-            print(f"    ({i + off}, {j + off}, {lit(v)}), // {v}")
+            note = f" // {v}" if isinstance(v, F) else ""
+            print(f"    ({i + off}, {j + off}, {lit(v)}),{note}")
         print("];")
         mm = histopolation(nodes)
         print(f"/// {name}: a = M θ, ω̃(u) = Σ a_k u^k over the step (u ∈ [0, 1]).")

@@ -52,14 +52,22 @@ fn tables_meet_their_polynomial_design_conditions() {
 }
 
 /// Runs the coning case of the grid: (error of `alg`, error of the two-sample algorithm, model of
-/// `alg`, roundoff floor), all [rad], 60 s, half-cone 0.1°.
+/// `alg`, roundoff floor plus the O(θ⁴) terms the model leaves out), all [rad], 60 s, half-cone 0.1°.
 fn coning_case(alg: Algorithm, cone_hz: f64, gyro_hz: i64) -> (f64, f64, f64, f64) {
     let c = Coning::new(0.1f64.to_radians(), cone_hz, gyro_hz);
     let n = 60 * gyro_hz;
     let (ours, _) = run(alg, n, |s| c.increment(s), |s| c.q(s));
     let (two, _) = run(Algorithm::TwoSample, n, |s| c.increment(s), |s| c.q(s));
     let total_angle = vec3::norm(c.increment(0)) * n as f64;
-    (ours, two, alg.coning_error(c.theta, cone_hz, c.tq(), 60.0), roundoff_floor(n, total_angle))
+    (ours, two, alg.coning_error(c.theta, cone_hz, c.tq(), 60.0), roundoff_floor(n, total_angle) + fourth_order(c, n))
+}
+
+/// What the model leaves out at O(θ⁴): the third-order Magnus term of coning drifts by ≈ θ⁴λ³/2
+/// per step about the cone axis ([α_xy, [α_xy, ω_z]], ω_z = −Ωθ²/2); the algorithms compute it from
+/// the quadratic Legendre projection of the step's rate, which misses O(λ³) of it: ≤ θ⁴λ⁶ per step.
+fn fourth_order(c: Coning, n: i64) -> f64 {
+    let lam = 2.0 * core::f64::consts::PI * c.cone_hz() * c.tq();
+    c.theta.powi(4) * lam.powi(6) * n as f64
 }
 
 /// The model is leading order in the half-cone angle θ: the terms it leaves out are O(θ²) of the

@@ -22,7 +22,9 @@
 //!
 //! * [`Algorithm::Smoothed`]: increments s−3..s+3 (look-ahead 3), exact for polynomial rates of
 //!   degree ≤ 5, coning response through λ^13.
-//! * [`Algorithm::Causal`] (real time): increments s−4..s, exact to degree 2, coning through λ^9.
+//! * [`Algorithm::Causal`] (real time): increments s−5..s, exact to degree 2, coning through λ^11;
+//!   the remaining freedom minimises the largest error of the cross term of the body rate with a
+//!   jitter tone (relative to the two-sample algorithm's, over 0 < f < f_gyro/2).
 //! * [`Algorithm::TwoSample`]: the classical φ = θ_s + (1/12) θ_{s−1} × θ_s (Savage, *Strapdown
 //!   Analytics* §7.1.1.1), no higher terms.
 //!
@@ -48,7 +50,7 @@ pub enum Algorithm {
     /// Centred window s−3..s+3 (needs 3 increments after the step: a delayed timeline).
     #[default]
     Smoothed,
-    /// Causal window s−4..s (real time: the newest increment is the step's own).
+    /// Causal window s−5..s (real time: the newest increment is the step's own).
     Causal,
 }
 
@@ -59,7 +61,7 @@ impl Algorithm {
         match self {
             Algorithm::TwoSample => 1,
             Algorithm::Smoothed => 3,
-            Algorithm::Causal => 4,
+            Algorithm::Causal => 5,
         }
     }
 
