@@ -1,7 +1,7 @@
 """Exact (rational) coefficient tables of the strapdown attitude algorithms in
 crates/astrosins-core/src/integrate/strapdown_tables.rs (docs/integration.md, "Design").
 
-    python scripts/strapdown_coefficients.py > crates/astrosins-core/src/integrate/strapdown_tables.rs
+    python scripts/strapdown_coefficients.py > crates/astrosins-core/src/integrate/strapdown_tables.rs && cargo fmt
 
 For a window of increments θ_n = ∫ over step n of ω (unit steps, n relative to the step s = 0):
 * pairs c_ij (i < j) of the second-order term Σ c_ij θ_i × θ_j: the least-norm solution of
@@ -61,21 +61,21 @@ def theta_mono(i: int, k: int) -> F:
     return F((i + 1) ** (k + 1) - i ** (k + 1), k + 1)
 
 
-def exact_pair(k: int, l: int) -> F:
-    """Coefficient of a_k × a_l (k < l) in ½∫_0^1 α × ω̃, α(u) = ∫_0^u ω̃."""
-    return F(l - k, 2 * (k + 1) * (l + 1) * (k + l + 2))
+def exact_pair(k: int, m: int) -> F:
+    """Coefficient of a_k × a_m (k < m) in ½∫_0^1 α × ω̃, α(u) = ∫_0^u ω̃."""
+    return F(m - k, 2 * (k + 1) * (m + 1) * (k + m + 2))
 
 
 def solve(a: list[list[F]], b: list[F]) -> list[F]:
     n = len(b)
-    m = [row[:] + [b[i]] for i, row in enumerate(a)]
+    m = [[*row[:], b[i]] for i, row in enumerate(a)]
     for i in range(n):
         p = next(r for r in range(i, n) if m[r][i] != 0)
         m[i], m[p] = m[p], m[i]
         for r in range(n):
             if r != i and m[r][i] != 0:
                 f = m[r][i] / m[i][i]
-                m[r] = [x - f * y for x, y in zip(m[r], m[i])]
+                m[r] = [x - f * y for x, y in zip(m[r], m[i], strict=True)]
     return [m[i][n] / m[i][i] for i in range(n)]
 
 
@@ -83,13 +83,13 @@ def independent_rows(a: list[list[F]], b: list[F]) -> tuple[list[list[F]], list[
     """Drops rows that are combinations of earlier ones (checking consistency)."""
     basis: list[list[F]] = []
     keep_a, keep_b = [], []
-    for row, rhs in zip(a, b):
-        r = row[:] + [rhs]
+    for row, rhs in zip(a, b, strict=True):
+        r = [*row[:], rhs]
         for v in basis:
             piv = next(i for i, x in enumerate(v) if x != 0)
             if r[piv] != 0:
                 f = r[piv] / v[piv]
-                r = [x - f * y for x, y in zip(r, v)]
+                r = [x - f * y for x, y in zip(r, v, strict=True)]
         if any(x != 0 for x in r[:-1]):
             basis.append(r)
             keep_a.append(row)
@@ -103,9 +103,9 @@ def constraints(nodes: list[int], p: int, q: int) -> tuple[list[tuple[int, int]]
     pairs = [(i, j) for a, i in enumerate(nodes) for j in nodes[a + 1 :]]
     rows, rhs = [], []
     for k in range(p + 1):
-        for l in range(k + 1, p + 1):
-            rows.append([theta_mono(i, k) * theta_mono(j, l) - theta_mono(i, l) * theta_mono(j, k) for i, j in pairs])
-            rhs.append(exact_pair(k, l))
+        for m in range(k + 1, p + 1):
+            rows.append([theta_mono(i, k) * theta_mono(j, m) - theta_mono(i, m) * theta_mono(j, k) for i, j in pairs])
+            rhs.append(exact_pair(k, m))
     n = 2 * q + 3
     e = cone_exact(n)
     cr = {d: cone_row(d, n) for d in range(1, len(nodes))}
@@ -118,7 +118,7 @@ def constraints(nodes: list[int], p: int, q: int) -> tuple[list[tuple[int, int]]
 
 def least_norm(a: list[list[F]], b: list[F]) -> list[F]:
     """c = Aᵀ (A Aᵀ)⁻¹ b (A of full row rank)."""
-    g = [[sum(x * y for x, y in zip(r1, r2)) for r2 in a] for r1 in a]
+    g = [[sum(x * y for x, y in zip(r1, r2, strict=True)) for r2 in a] for r1 in a]
     y = solve(g, b)
     return [sum(a[r][m] * y[r] for r in range(len(a))) for m in range(len(a[0]))]
 
@@ -127,7 +127,7 @@ def design(nodes: list[int], p: int, q: int) -> list[tuple[int, int, F]]:
     """The least-norm coefficients meeting the conditions (exact rationals)."""
     pairs, a, b = constraints(nodes, p, q)
     c = least_norm(a, b)
-    return [(i, j, v) for (i, j), v in zip(pairs, c) if v != 0]
+    return [(i, j, v) for (i, j), v in zip(pairs, c, strict=True) if v != 0]
 
 
 def null_space(a: list[list[F]]) -> list[list[F]]:
@@ -144,7 +144,7 @@ def null_space(a: list[list[F]]) -> list[list[F]]:
         for i in range(len(m)):
             if i != r and m[i][c] != 0:
                 f = m[i][c]
-                m[i] = [x - f * y for x, y in zip(m[i], m[r])]
+                m[i] = [x - f * y for x, y in zip(m[i], m[r], strict=True)]
         piv_cols.append(c)
         r += 1
     basis = []
@@ -159,13 +159,13 @@ def null_space(a: list[list[F]]) -> list[list[F]]:
 
 def solve_float(a: list[list[float]], b: list[float]) -> list[float]:
     n = len(b)
-    m = [row[:] + [b[i]] for i, row in enumerate(a)]
+    m = [[*row[:], b[i]] for i, row in enumerate(a)]
     for i in range(n):
         p = max(range(i, n), key=lambda r: abs(m[r][i]))
         m[i], m[p] = m[p], m[i]
         for r in range(i + 1, n):
             f = m[r][i] / m[i][i]
-            m[r] = [x - f * y for x, y in zip(m[r], m[i])]
+            m[r] = [x - f * y for x, y in zip(m[r], m[i], strict=True)]
     x = [0.0] * n
     for i in reversed(range(n)):
         x[i] = (m[i][n] - sum(m[i][k] * x[k] for k in range(i + 1, n))) / m[i][i]
@@ -203,8 +203,8 @@ def design_minimax_tone(nodes: list[int], p: int, q: int, iterations: int = 300)
     for lam in lams:
         ex = tone_exact(lam)
         scale = 1.0 / abs(tone_form(two, lam) - ex)
-        base = tone_form([(i, j, c) for (i, j), c in zip(pairs, c0)], lam)
-        cols = [tone_form([(i, j, v) for (i, j), v in zip(pairs, vec)], lam) for vec in basis]
+        base = tone_form([(i, j, c) for (i, j), c in zip(pairs, c0, strict=True)], lam)
+        cols = [tone_form([(i, j, v) for (i, j), v in zip(pairs, vec, strict=True)], lam) for vec in basis]
         rows.append([scale * z for z in cols])
         rhs.append(scale * (ex - base))
     w = [1.0 / len(lams)] * len(lams)
@@ -212,7 +212,10 @@ def design_minimax_tone(nodes: list[int], p: int, q: int, iterations: int = 300)
     for _ in range(iterations):
         # Weighted normal equations on the real and imaginary parts.
         k = len(basis)
-        g = [[sum(w[r] * (rows[r][i].conjugate() * rows[r][j]).real for r in range(len(lams))) for j in range(k)] for i in range(k)]
+        g = [
+            [sum(w[r] * (rows[r][i].conjugate() * rows[r][j]).real for r in range(len(lams))) for j in range(k)]
+            for i in range(k)
+        ]
         h = [sum(w[r] * (rows[r][i].conjugate() * rhs[r]).real for r in range(len(lams))) for i in range(k)]
         # Directions the tone response does not see stay at the least-norm solution (a tiny ridge).
         ridge = 1e-12 * max(g[i][i] for i in range(k))
@@ -220,11 +223,11 @@ def design_minimax_tone(nodes: list[int], p: int, q: int, iterations: int = 300)
             g[i][i] += ridge
         z = solve_float(g, h)
         err = [abs(sum(rows[r][i] * z[i] for i in range(k)) - rhs[r]) for r in range(len(lams))]
-        w = [wi * e for wi, e in zip(w, err)]
+        w = [wi * e for wi, e in zip(w, err, strict=True)]
         tot = sum(w)
         w = [wi / tot for wi in w]
     c = [c0[m] + sum(z[i] * basis[i][m] for i in range(len(basis))) for m in range(len(pairs))]
-    return [(i, j, v) for (i, j), v in zip(pairs, c)]
+    return [(i, j, v) for (i, j), v in zip(pairs, c, strict=True)]
 
 
 def histopolation(nodes: list[int]) -> list[list[F]]:
@@ -237,7 +240,10 @@ def histopolation(nodes: list[int]) -> list[list[F]]:
 
 def moment(pw: int, k: int) -> F:
     """∫_0^1 (u − ½)^pw u^k du."""
-    return sum(F(factorial(pw), factorial(m) * factorial(pw - m)) * F(-1, 2) ** (pw - m) * F(1, m + k + 1) for m in range(pw + 1))
+    return sum(
+        F(factorial(pw), factorial(m) * factorial(pw - m)) * F(-1, 2) ** (pw - m) * F(1, m + k + 1)
+        for m in range(pw + 1)
+    )
 
 
 def alphas(nodes: list[int]) -> list[list[F]]:
@@ -248,8 +254,8 @@ def alphas(nodes: list[int]) -> list[list[F]]:
     n = len(nodes)
     m = [[sum(moment(pw, k) * mm[k][j] for k in range(n)) for j in range(n)] for pw in range(3)]
     w2 = [12 * x for x in m[1]]
-    w3 = [180 * (x - y / 12) for x, y in zip(m[2], m[0])]
-    w1 = [x - y / 12 for x, y in zip(m[0], w3)]
+    w3 = [180 * (x - y / 12) for x, y in zip(m[2], m[0], strict=True)]
+    w1 = [x - y / 12 for x, y in zip(m[0], w3, strict=True)]
     return [w1, w2, w3]
 
 
@@ -306,11 +312,19 @@ def compare() -> None:
         ("designed, window s−4..s (p = 2, q = 4), least norm", design([-4, -3, -2, -1, 0], 2, 4), 2, 0),
         ("designed, window s−4..s (p = 3, q = 4), least norm", design([-4, -3, -2, -1, 0], 3, 4), 3, 0),
         ("designed, window s−4..s (p = 2, q = 4), minimax tone", design_minimax_tone([-4, -3, -2, -1, 0], 2, 4), 2, 0),
-        ("**causal**: designed, window s−5..s (p = 2, q = 5), minimax tone", design_minimax_tone([-5, -4, -3, -2, -1, 0], 2, 5), 2, 0),
+        (
+            "**causal**: designed, window s−5..s (p = 2, q = 5), minimax tone",
+            design_minimax_tone([-5, -4, -3, -2, -1, 0], 2, 5),
+            2,
+            0,
+        ),
     ]
     fs = [1 / 32, 1 / 16, 1 / 8, 1 / 4, 3 / 8]
     above = [0.25 + 0.25 * k / 40 for k in range(1, 40)]
-    print("| candidate | exact degree | look-ahead | coning ratio at f/fg = 1/32, 1/16, 1/8, 1/4, 3/8 | coning max (1/4, 1/2) | tone ratio at 1/16, 1/4 | tone max (0, 1/2) |")
+    print(
+        "| candidate | exact degree | look-ahead | coning ratio at f/fg = 1/32, 1/16, 1/8, 1/4, 3/8 "
+        "| coning max (1/4, 1/2) | tone ratio at 1/16, 1/4 | tone max (0, 1/2) |"
+    )
     print("|---|---:|---:|---|---:|---|---:|")
     for name, pairs, p, ahead in cands:
         cr = ", ".join(f"{cone_ratio(pairs, f):.2g}" for f in fs)
@@ -339,17 +353,20 @@ def main() -> None:
         compare()
         rate_noise()
         return
-    print("//! Generated by `python scripts/strapdown_coefficients.py` (exact rational design, printed as f64);")
+    print("//! Generated by `python scripts/strapdown_coefficients.py` + `cargo fmt` (exact rational design, as f64);")
     print("//! do not edit. The constraints each table meets are re-checked by tests/val_strapdown.rs.")
     print("#![allow(clippy::excessive_precision, clippy::unreadable_literal)]")
     for name, (nodes, p, q, minimax) in VARIANTS.items():
         n = len(nodes)
         # The classical two-sample algorithm is the unique design on two increments.
-        pairs: list[tuple[int, int, F | float]] = list(design_minimax_tone(nodes, p, q) if minimax else design(nodes, p, q))
+        pairs: list[tuple[int, int, F | float]] = list(
+            design_minimax_tone(nodes, p, q) if minimax else design(nodes, p, q)
+        )
         off = -nodes[0]
         how = ", smallest largest constant × tone error" if minimax else ", least norm"
         print()
-        print(f"/// {name}: window offsets {nodes[0]}..={nodes[-1]}, exact to degree {p}, coning through λ^{2 * q + 1}{how}.")
+        span = f"{nodes[0]}..={nodes[-1]}"
+        print(f"/// {name}: window offsets {span}, exact to degree {p}, coning through λ^{2 * q + 1}{how}.")
         print(f"pub const {name}_PAIRS: [(usize, usize, f64); {len(pairs)}] = [")
         for i, j, v in pairs:
             note = f" // {v}" if isinstance(v, F) else ""
