@@ -100,7 +100,7 @@ def test_default_text_is_the_shipped_file() -> None:
 def test_embedded_scenarios_are_the_sim_crates_files() -> None:
     # One copy, compiled into the native module (an installed wheel has no source tree).
     folder = Path(__file__).resolve().parents[1] / "crates" / "astrosins-sim" / "scenarios"
-    assert EMBEDDED_SCENARIOS == ("paper", "agile")
+    assert EMBEDDED_SCENARIOS == ("paper", "agile", "agile-jitter")
     assert sorted(p.stem for p in folder.glob("*.toml")) == sorted(EMBEDDED_SCENARIOS)
     for name in EMBEDDED_SCENARIOS:
         assert scenario_text(name) == (folder / f"{name}.toml").read_text(encoding="utf-8")

@@ -68,7 +68,7 @@ class ScenarioError(ValueError):
 
 
 def scenario_text(name: str) -> str:
-    """The TOML text of an embedded scenario (``"paper"`` or ``"agile"``)."""
+    """The TOML text of an embedded scenario (``"paper"``, ``"agile"`` or ``"agile-jitter"``)."""
     if name not in EMBEDDED_SCENARIOS:
         raise ScenarioError(f"no embedded scenario {name!r}; choose one of {EMBEDDED_SCENARIOS}")
     return _native.embedded_scenario(name)

@@ -158,8 +158,11 @@ fn sim_truth_at<'py>(
 }
 
 /// The scenarios embedded in the simulator (`crates/astrosins-sim/scenarios/`), by name.
-const EMBEDDED: [(&str, &str); 2] =
-    [("paper", astrosins_sim::PAPER_SCENARIO), ("agile", astrosins_sim::AGILE_SCENARIO)];
+const EMBEDDED: [(&str, &str); 3] = [
+    ("paper", astrosins_sim::PAPER_SCENARIO),
+    ("agile", astrosins_sim::AGILE_SCENARIO),
+    ("agile-jitter", astrosins_sim::AGILE_JITTER_SCENARIO),
+];
 
 /// The names of the embedded scenarios, the default (the paper's §9) first.
 #[pyfunction]
