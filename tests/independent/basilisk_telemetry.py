@@ -2,7 +2,7 @@
 
 Basilisk (AVSLab, ``pip install bsk``) models used, by source file of its repository:
 
-- ``src/simulation/dynamics/spacecraft`` — rigid hub, RK4 at ``dyn step`` ≤ 5 ms (a divisor of Tq);
+- ``src/simulation/dynamics/spacecraft`` — rigid hub, RK4 with a step ≤ 10 ms that divides Tq;
 - ``src/simulation/dynamics/reactionWheels`` (``ReactionWheelStateEffector``, ``JitterSimple``) — a
   four-wheel pyramid spinning at ``wheel_hz`` (alternate signs, near null motion) with a dynamic
   imbalance U_d sized for ``jitter_arcsec`` (U_d ≈ θ·I: the body's response above the control
@@ -59,8 +59,10 @@ from .basilisk_scenario import (
     sign_continuous,
 )
 
-#: The largest RK4 step of the dynamics [s]: ≥ 20 steps per period of a 10 Hz jitter tone.
-DYN_STEP_MAX_S = 0.005
+#: The largest RK4 step of the dynamics [s]: ≥ 10 steps per period of a 10 Hz jitter tone (RK4 phase
+#: error ≈ (ωh)⁵/120 ≈ 1e-3 rad per step there). The sensors read the integrated states, so truth, gyro
+#: and star agree whatever the step; it only sets how closely the motion solves the ODE.
+DYN_STEP_MAX_S = 0.010
 #: Flight software (guidance and control) period [ns].
 FSW_NS = 100_000_000
 #: Hub inertia [kg m²] (a small agile satellite) and the MRP feedback design (ω_n, ζ).

@@ -165,3 +165,78 @@ def pass_sigma_rad(
         ps = p_post[k] + c @ (ps - p_pred[k + 1]) @ c.T
         out[k] = ps[0, 0]
     return np.sqrt(out)
+
+
+@dataclass(frozen=True)
+class RouteErrors:
+    """Per-axis attitude errors [arcsec] on the route rows of one run and the optimum's 1σ there."""
+
+    err_arcsec: np.ndarray  # (N, 3)
+    sigma_arcsec: np.ndarray  # (N,)
+
+
+def route_errors(
+    est: EstimateData,
+    tel: Telemetry,
+    *,
+    gated: bool,
+    smooth: bool = False,
+    route_from_s: float = 60.0,
+    p0_attitude_arcsec: float = 3600.0,
+    p0_bias_arcsec_s: float = 10.0,
+) -> RouteErrors:
+    """The errors of ``est`` on route rows after ``route_from_s`` and :func:`pass_sigma_rad` on the same
+    rows: star updates at every row (``gated`` False) or only where the true |ω| ≤ 0.5 °/s (the SINS
+    and the gated MEKF). The noise is the pass's (``tel.meta``), the initial σ the MEKF's defaults."""
+    assert tel.truth is not None
+    ie, it = match(np.asarray(est.t), tel.truth.t)
+    t = tel.truth.t[it]
+    err = attitude_error_arcsec(tel.truth.q[it], np.asarray(est.q)[ie])
+    if gated:
+        updates = np.linalg.norm(tel.truth.omega[it], axis=1) <= 0.5 * math.pi / 180.0
+    else:
+        updates = np.ones(len(t), dtype=bool)
+    m = tel.meta
+    dt = float(np.median(np.diff(t)))
+    sigma = pass_sigma_rad(
+        updates,
+        dt,
+        float(m["star_noise_rad"]) / math.sqrt(max(len(m["heads"]), 1)),
+        float(m["gyro_noise_rad"]) / math.sqrt(float(m["tq_s"])),
+        float(m["rrw_rad_s_rt_s"]),
+        p0_attitude_arcsec / ARCSEC_PER_RAD,
+        p0_bias_arcsec_s / ARCSEC_PER_RAD,
+        smooth=smooth,
+    )
+    route = segment_mask(t, tel.segments, "route") & (t >= float(m["clock_offset_s"]) + route_from_s)
+    return RouteErrors(err[route], sigma[route] * ARCSEC_PER_RAD)
+
+
+def pooled_ratio(runs: list[RouteErrors]) -> np.ndarray:
+    """Per axis: √(Σ e² / Σ σ²) over every route row of every run (1 = the optimum)."""
+    num = sum(np.sum(r.err_arcsec**2, axis=0) for r in runs)
+    den = sum(float(np.sum(r.sigma_arcsec**2)) for r in runs)
+    return np.sqrt(np.asarray(num) / den)
+
+
+def rms_relative_std(kalman_gain: float, rows: int) -> float:
+    """Sampling 1σ of an RMS over ``rows`` samples of an AR(1) error with coefficient a = 1 − K (the
+    steady-state filter's post-update error): √((1 + a²)/(1 − a²)) / √(2·rows) (Bartlett's variance of
+    a sample variance of an AR(1) process)."""
+    a = 1.0 - kalman_gain
+    return math.sqrt((1.0 + a * a) / (1.0 - a * a)) / math.sqrt(2.0 * rows)
+
+
+def pooled_relative_std(runs: list[RouteErrors], gains: list[float]) -> float:
+    """Sampling 1σ of :func:`pooled_ratio` (relative): the runs' :func:`rms_relative_std` combined with
+    the weights Σσ² each run has in the pooled ratio."""
+    w = np.array([float(np.sum(r.sigma_arcsec**2)) for r in runs])
+    s = np.array([rms_relative_std(k, len(r.sigma_arcsec)) for r, k in zip(runs, gains, strict=True)])
+    return float(np.sqrt(np.sum((w * s) ** 2)) / np.sum(w))
+
+
+def steady_state_gain(sigma_n_rad: float, sigma_v_rad_rt_s: float, sigma_u_rad_s_rt_s: float, dt_s: float) -> float:
+    """The steady-state attitude Kalman gain K = P⁻/(P⁻ + σ_n²); for a scalar measurement
+    P⁺ = (1 − K) P⁻ = K σ_n², so K = P⁺/σ_n² (P⁺ from :func:`riccati_post_update`)."""
+    att, _ = riccati_post_update(sigma_n_rad, sigma_v_rad_rt_s, sigma_u_rad_s_rt_s, dt_s)
+    return (att / sigma_n_rad) ** 2
