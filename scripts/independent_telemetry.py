@@ -37,6 +37,8 @@ METHODS = ("sins", "mekf", "mekf-gated", "smoother")
 CONFIGS = ("true noise", "no config")
 BEGIN = "<!-- independent-telemetry:begin -->"
 END = "<!-- independent-telemetry:end -->"
+SPEED_BEGIN = "<!-- independent-speed:begin -->"
+SPEED_END = "<!-- independent-speed:end -->"
 BASE = BasiliskScenario()
 
 
@@ -48,6 +50,7 @@ def scenarios() -> list[tuple[str, BasiliskScenario]]:
         for st, g in ((0.3, 0.005), (5.0, 0.1), (0.3, 0.1), (5.0, 0.005))
     ]
     out.append(("jitter", replace(BASE, jitter_arcsec=0.0)))
+    out.append(("jitter", replace(BASE, jitter_arcsec=5.0, star_noise_arcsec=0.3, gyro_noise_arcsec=0.005)))
     out += [
         ("clock", replace(BASE, gyro_hz=g, star_hz=s, clock_offset_s=t0))
         for g, s, t0 in ((64, 4, 1e9), (50, 5, 1e9), (64, 4, 1000.1))
@@ -151,44 +154,96 @@ def cell(outs: list[Outcome], notes: dict[str, int]) -> str:
     return f"{_fmt(statistics.median(route))} ({_fmt(max(route))}) · {_fmt(man)} · {_fmt(settle)}"
 
 
-def bound_arcsec(scn: BasiliskScenario) -> float:
-    """Route norm RMS of the steady-state optimum: √3 × the post-update per-axis σ (Riccati)."""
+def bound(scn: BasiliskScenario) -> tuple[float, float]:
+    """The optimum (per-axis Kalman filter, the heads' noise fused by information Σ C_h D_h⁻² C_hᵀ,
+    D_h = diag(σ, σ, kσ) in the head's axes): the steady-state route norm RMS of the attitude [″], and
+    the norm 1σ of the bias at the end of the pass (star samples all through, from the MEKF's initial
+    σ) as a percentage of |b|."""
+    from independent.basilisk_scenario import head_mount, quaternion_to_dcm
+
+    sigma = scn.star_noise_arcsec * RAD_PER_ARCSEC
+    d_inv2 = np.diag([sigma**-2, sigma**-2, (sigma * scn.star_boresight_factor) ** -2])
+    mounts = [quaternion_to_dcm(head_mount(h, scn.heads)) for h in range(scn.heads)]
+    info = sum(c @ d_inv2 @ c.T for c in mounts)
+    sigma_axes = np.sqrt(np.diag(np.linalg.inv(info)))
     sigma_v = scn.gyro_noise_arcsec * RAD_PER_ARCSEC / math.sqrt(scn.tq_s)
-    att, _ = tm.riccati_post_update(
-        bt.star_noise_body_rms_rad(scn) / math.sqrt(scn.heads),
-        sigma_v,
-        scn.rrw_arcsec_s_rt_s * RAD_PER_ARCSEC,
-        scn.to_s,
-    )
-    return math.sqrt(3.0) * att / RAD_PER_ARCSEC
+    post = [
+        tm.riccati_post_update(float(sn), sigma_v, scn.rrw_arcsec_s_rt_s * RAD_PER_ARCSEC, scn.to_s)
+        for sn in sigma_axes
+    ]
+    att = math.sqrt(sum(p[0] ** 2 for p in post)) / RAD_PER_ARCSEC
+    n = round(scn.duration_s / scn.to_s) + 1
+    end = [
+        tm.end_of_pass_bias_sigma_rad(
+            n,
+            scn.to_s,
+            float(sn),
+            sigma_v,
+            scn.rrw_arcsec_s_rt_s * RAD_PER_ARCSEC,
+            3600 * RAD_PER_ARCSEC,
+            10 * RAD_PER_ARCSEC,
+        )
+        for sn in sigma_axes
+    ]
+    bias = math.sqrt(sum(b * b for b in end)) / math.hypot(*scn.bias_arcsec_s) / RAD_PER_ARCSEC
+    return att, 100.0 * bias
 
 
 def table(results: list[tuple[str, BasiliskScenario, list[dict[tuple[str, str], Outcome]]]]) -> str:
     lines = [
-        "| scenario | config | bound | " + " | ".join(METHODS) + " |",
-        "|---|---|---:|" + "---:|" * len(METHODS),
+        "| scenario | config | bound [″] | bias σ | " + " | ".join(METHODS) + " |",
+        "|---|---|---:|---:|" + "---:|" * len(METHODS),
     ]
     notes: dict[str, int] = {}
     for _group, scn, runs in results:
         name = scn.label().rsplit(" s", 1)[0]
         for c in CONFIGS:
             cells = [cell([r[(m, c)] for r in runs], notes) for m in METHODS]
-            lines.append(f"| {name} | {c} | {bound_arcsec(scn):.3g} | " + " | ".join(cells) + " |")
+            att, bias = bound(scn)
+            lines.append(f"| {name} | {c} | {att:.3g} | {bias:.2g} % | " + " | ".join(cells) + " |")
     lines.append("")
     for msg, k in notes.items():
         lines.append(f"[{k}] {msg}  ")
     return "\n".join(lines) + "\n"
 
 
-def write_doc(path: Path, text: str) -> None:
+def write_doc(path: Path, text: str, begin: str = BEGIN, end: str = END) -> None:
+    """Replaces what lies between the markers ``begin`` and ``end`` of ``path`` (atomically)."""
     doc = path.read_text()
-    if BEGIN not in doc or END not in doc:
-        raise SystemExit(f"{path}: markers {BEGIN} / {END} not found")
-    head, rest = doc.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
+    if begin not in doc or end not in doc:
+        raise SystemExit(f"{path}: markers {begin} / {end} not found")
+    head, rest = doc.split(begin, 1)
+    _, tail = rest.split(end, 1)
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(head + BEGIN + "\n" + text + END + tail)
+    tmp.write_text(head + begin + "\n" + text + end + tail)
     tmp.replace(path)
+
+
+def speed() -> str:
+    """Wall time of one 300 s Basilisk pass per rate pair (seed 1), and of its export to the contract."""
+    import os
+    import platform
+
+    t = time.perf_counter()
+    import Basilisk.simulation.spacecraft  # noqa: F401  (the one-time import, timed apart)
+
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    cpu = platform.processor() or platform.machine()
+    lines = [
+        f"Generated by `python scripts/independent_telemetry.py --speed` ({cpu}, "
+        f"{os.cpu_count()} cores, load average {load} while it ran). Basilisk import: "
+        f"{time.perf_counter() - t:.2f} s (once per process).",
+        "",
+        "| pass | Basilisk run [s] | export to the contract [s] | increments |",
+        "|---|---:|---:|---:|",
+    ]
+    for _group, scn in scenarios()[:5]:
+        t = time.perf_counter()
+        run = bt.run_basilisk(scn)
+        t_run = time.perf_counter() - t
+        tel = bt.telemetry(scn)
+        lines.append(f"| {scn.label()} | {run.wall_s:.2f} | {time.perf_counter() - t - t_run:.3f} | {len(tel.gyro)} |")
+    return "\n".join(lines) + "\n"
 
 
 def main() -> int:
@@ -197,7 +252,14 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=BASE.duration_s, help="pass length [s]")
     ap.add_argument("--only", default="", help="comma-separated scenario groups (rates, noise, jitter, clock, heads)")
     ap.add_argument("--out", type=Path, help="markdown file to write the table into (between its markers)")
+    ap.add_argument("--speed", action="store_true", help="only time one pass per rate pair and exit")
     args = ap.parse_args()
+    if args.speed:
+        text = speed()
+        print(text)
+        if args.out is not None:
+            write_doc(args.out, text, SPEED_BEGIN, SPEED_END)
+        return 0
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     groups = {g.strip() for g in args.only.split(",") if g.strip()}
     start = time.perf_counter()
@@ -222,7 +284,8 @@ def main() -> int:
         f"{args.duration:g} s, median {statistics.median(sim_s):.2f} s each, whole run "
         f"{time.perf_counter() - start:.0f} s). Cells: median route attitude RMS [″] (worst seed) · "
         "median maneuver RMS [″] · median time [s from the start] after which the bias stays within 5 % "
-        "of |b|; `bound`: route RMS of the steady-state optimum (√3 × per-axis Riccati σ).\n\n"
+        "of |b| (`never`: not by the end). `bound`: route attitude RMS of the steady-state optimum (per-axis "
+        "Riccati, heads fused); `bias σ`: the optimal filter's bias 1σ (norm, % of |b|) at the end of the pass.\n\n"
     )
     text = header + table(results)
     print(text)

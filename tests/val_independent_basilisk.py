@@ -168,6 +168,28 @@ def test_gyro_increments_match_the_truth_to_the_configured_noise() -> None:
     assert np.all(np.abs(resid.std(axis=0) / sigma - 1.0) < N_SIGMA / math.sqrt(2 * n))
 
 
+#: |rotation vector − ∫ω dt| per 1/50 s increment [arcsec]: the Bortz non-commutativity term ½∫α×ω dt
+#: plus Simpson's error on the 200 Hz truth rate; a fifth of the smallest gyro noise of the study
+#: (0.005″ per increment), so exporting Basilisk's rotation vector as the increment costs nothing.
+ROTVEC_VS_INTEGRAL_TOL_ARCSEC = 1e-3
+
+
+def test_rotation_vector_increment_is_the_rate_integral() -> None:
+    """Basilisk's DRFramePlatform is the rotation vector of the attitude change; the contract's
+    increment is ∫ω dt. On the jittered agile pass they agree far below the gyro noise."""
+    scn = BasiliskScenario(gyro_hz=200.0, duration_s=60.0, gyro_noise_arcsec=0.0, rrw_arcsec_s_rt_s=0.0, seed=3)
+    tel = bt.telemetry(scn)
+    assert tel.truth is not None
+    n = 4  # 4 truth steps of 5 ms = one 50 Hz increment; Simpson's weights h/3 (1, 4, 2, 4, 1)
+    start = np.arange(0, len(tel.truth.t) - n, n)
+    rotvec = tm.attitude_error_arcsec(tel.truth.q[start], tel.truth.q[start + n])
+    weights = np.array([1.0, 4.0, 2.0, 4.0, 1.0]) * scn.tq_s / 3.0
+    integral = np.stack([weights @ tel.truth.omega[k : k + n + 1] for k in start]) / RAD_PER_ARCSEC
+    worst = float(np.max(np.linalg.norm(rotvec - integral, axis=1)))
+    print(f"|rotation vector − ∫ω dt| per 1/50 s increment: max {worst:.2g}″")
+    assert worst < ROTVEC_VS_INTEGRAL_TOL_ARCSEC
+
+
 def test_integrated_increments_follow_the_truth() -> None:
     """An independent integrator (Λ_k = Λ_{k−1} ∘ exp(δθ_k/2), the corrected increments as rotation
     vectors) started from the truth every second drifts from it like a random walk of the gyro noise."""

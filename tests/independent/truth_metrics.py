@@ -124,6 +124,32 @@ def approx_bound_rad(sigma_n_rad: float, sigma_v_rad_rt_s: float, dt_s: float) -
     return math.sqrt(sigma_v_rad_rt_s * sigma_n_rad * math.sqrt(dt_s))
 
 
+def end_of_pass_bias_sigma_rad(
+    updates: int,
+    dt_s: float,
+    sigma_n_rad: float,
+    sigma_v_rad_rt_s: float,
+    sigma_u_rad_s_rt_s: float,
+    p0_attitude_rad: float,
+    p0_bias_rad_s: float,
+) -> float:
+    """Per-axis bias 1σ [rad/s] of the optimal filter after ``updates`` star samples every ``dt_s``
+    (the model of :func:`riccati_post_update`, from the initial 1σ ``p0_*``): how far the bias can
+    have converged by the end of a pass, which the steady state does not say when σ_u is small."""
+    f = np.array([[1.0, -dt_s], [0.0, 1.0]])
+    su2 = sigma_u_rad_s_rt_s**2
+    q = np.array(
+        [[sigma_v_rad_rt_s**2 * dt_s + su2 * dt_s**3 / 3.0, -su2 * dt_s**2 / 2.0], [-su2 * dt_s**2 / 2.0, su2 * dt_s]]
+    )
+    p = np.diag([p0_attitude_rad**2, p0_bias_rad_s**2])
+    for k in range(updates):
+        if k > 0:
+            p = f @ p @ f.T + q
+        gain = p[:, 0] / (p[0, 0] + sigma_n_rad**2)
+        p = p - np.outer(gain, p[0, :])
+    return math.sqrt(p[1, 1])
+
+
 def pass_sigma_rad(
     updates: np.ndarray,
     dt_s: float,
