@@ -82,7 +82,7 @@ N_SIGMA = 4.0
 #: The estimators against the optimum for the pass: per-axis RMS pooled over the runs, within this
 #: factor either way. The pooled RMS's own sampling spread is ≈ 7 % (AR(1) with the filter's gain,
 #: 5 passes × ≈ 130 s of routes; asserted ≤ 0.3/4 in each test), so 1.3 is ≥ 4σ; measured 0.99–1.02
-#: per axis over 16 seeds for the MEKF.
+#: per axis over 16 seeds for every method (``scripts/independent_telemetry.py --optimum``).
 BOUND_RATIO_TOL = 1.3
 
 
