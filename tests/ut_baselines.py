@@ -211,7 +211,8 @@ def test_core_matches_an_independent_numpy_mekf() -> None:
     tel = constant_rate_pass(18, duration_s=20.0, omega_deg_s=(2.0, -1.0, 3.0), scale_error=1e-3)
     noise = _noise(tel)
     cal = Calibration(1e-3, (0.0, 0.0, 0.0))
-    cfg = bl.MekfConfig(initial_bias_sigma_arcsec_s=10.0)
+    # The NumPy MEKF integrates with the classical two-sample algorithm: the core's option of that name.
+    cfg = bl.MekfConfig(initial_bias_sigma_arcsec_s=10.0, integration="two_sample")
     est = bl.run_mekf(tel.gyro, tel.star, cfg, noise=noise, calibration=cal, output_period_s=tel.gyro.tq_s)
     q_np = numpy_mekf(tel, noise, cal)
     # Both round at ≈1e-16 per step over 640 steps: 1e-9″ leaves a wide margin, far below any effect.

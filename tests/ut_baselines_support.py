@@ -106,13 +106,15 @@ def numpy_mekf(tel: Telemetry, noise: SensorNoise, cal: Calibration) -> np.ndarr
     p = np.zeros((6, 6))
     p[:3, :3] = r
     p[3:, 3:] = (10.0 * RAD_PER_ARCSEC) ** 2 * np.eye(3)
-    a_prev = None
+    i_prev = None
     star_idx = {round(t / tq): i for i, t in enumerate(tel.star.t)}
     out = np.empty((len(tel.gyro), 4))
     for k, (t, d) in enumerate(zip(tel.gyro.t, tel.gyro.dtheta, strict=True)):
-        a = corr @ d + b * tq
-        phi = a if a_prev is None else a + np.cross(a_prev, a) / 12.0
-        a_prev = a
+        i_k = corr @ d
+        a = i_k + b * tq
+        # Two-sample coning term, both increments corrected with the current bias estimate.
+        phi = a if i_prev is None else a + np.cross(i_prev + b * tq, a) / 12.0
+        i_prev = i_k
         dq = att.from_rotvec(phi)
         q = att.normalize(att.multiply(q, dq))
         w = a / tq

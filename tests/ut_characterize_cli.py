@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 import pytest
-import tomllib
+from astrosins import _toml as tomllib
 from typer.testing import CliRunner
 
 from astrosins import config as cfg

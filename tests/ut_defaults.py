@@ -58,6 +58,7 @@ MEKF_FIELDS: dict[str, tuple[str, float]] = {
     "initial_bias_sigma_arcsec_s": ("initial_bias_sigma_rad_s", ARCSEC),
     "initial_bias_arcsec_s": ("initial_bias_rad_s", ARCSEC),
     "coning_correction": ("coning_correction", 1.0),
+    "integration": ("integration", 1.0),
     "max_consecutive_rejections": ("max_consecutive_rejections", 1.0),
     "star_rate_noise_gain_per_deg_s": ("star_rate_noise_gain_per_deg_s", 1.0),
 }

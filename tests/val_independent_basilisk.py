@@ -91,7 +91,7 @@ def _arcsec(x: np.ndarray) -> np.ndarray:
 
 
 def _true_noise(scn: BasiliskScenario) -> EstimatorConfig:
-    import tomllib
+    from astrosins import _toml as tomllib
 
     from astrosins.config import noise_from_table
 

@@ -112,6 +112,7 @@ def mekf_run(
     scale_error: float,
     misalignment_rad: Sequence[float],
     coning_correction: bool,
+    integration: str,
     max_consecutive_rejections: int,
     max_update_rate_rad_s: float,
     star_rate_noise_gain_per_deg_s: float,

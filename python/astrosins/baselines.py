@@ -101,6 +101,7 @@ class MekfConfig:
         from_si(x, ARCSEC_PER_RAD) for x in CORE_DEFAULTS["initial_bias_rad_s"]
     )
     coning_correction: bool = CORE_DEFAULTS["coning_correction"]
+    integration: str = CORE_DEFAULTS["integration"]
     max_consecutive_rejections: int = CORE_DEFAULTS["max_consecutive_rejections"]
     output_period_s: float | None = None
     heads: dict[int, HeadNoise] = field(default_factory=dict)
@@ -318,6 +319,7 @@ def run_mekf_detailed(
         scale_error=cal.scale_error,
         misalignment_rad=list(cal.misalignment_rad),
         coning_correction=config.coning_correction,
+        integration=config.integration,
         max_consecutive_rejections=config.max_consecutive_rejections,
         max_update_rate_rad_s=(
             math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG

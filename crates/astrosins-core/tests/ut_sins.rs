@@ -192,11 +192,15 @@ fn real_time_mode_is_exact_on_constant_rate_with_zero_latency() {
     // Every estimate is emitted by the push of the sample at its own time; all of them (0..5 s at Tp).
     assert!(max_delay.abs() < 1e-12, "delay {max_delay}");
     assert_eq!(count, 21);
-    // Smoothed: the half rate window (strapdown), plus two intervals for the paper's pasted cubic.
+    // Smoothed: the half rate window (strapdown: at least the integration's own 5 increments of
+    // look-ahead), plus two intervals for the paper's pasted cubic.
     let mut cs = base();
-    cs.sg_window = 9;
+    cs.sg_window = 17;
     let s2 = Sins::new(&cs).unwrap();
-    assert!((s2.latency_s() - 4.0 * tq).abs() < 1e-12);
+    assert!((s2.latency_s() - 8.0 * tq).abs() < 1e-12);
+    cs.sg_window = 5;
+    assert!((Sins::new(&cs).unwrap().latency_s() - 5.0 * tq).abs() < 1e-12);
+    cs.sg_window = 9;
     cs.integration = Integration::PastedCubic;
     let s3 = Sins::new(&cs).unwrap();
     assert!((s3.latency_s() - (4.0 * tq + 2.0 * cs.to_s)).abs() < 1e-12);

@@ -6,6 +6,7 @@ use astrosins_calib::smoother::{self, MekfRun, StarSample};
 use astrosins_core::bound::{self, BoundError, SteadyState};
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::correct::mekf::{self, MekfConfig, UpdateOutcome};
+use astrosins_core::integrate::strapdown::Algorithm;
 use astrosins_core::math::Quat;
 use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
@@ -36,7 +37,7 @@ fn outcome_code(o: Option<UpdateOutcome>) -> i64 {
 #[pyo3(signature = (
     t_gyro, dtheta, t_star, q_star, valid, r_star, *, tq_s, arw_rad_rt_s, rrw_rad_s_rt_s,
     star_noise_rad, gate_chi2, initial_attitude_sigma_rad, initial_bias_sigma_rad_s,
-    initial_bias_rad_s, scale_error, misalignment_rad, coning_correction,
+    initial_bias_rad_s, scale_error, misalignment_rad, coning_correction, integration,
     max_consecutive_rejections, max_update_rate_rad_s,
     star_rate_noise_gain_per_deg_s, q0=None, smooth=false
 ))]
@@ -60,6 +61,7 @@ fn mekf_run<'py>(
     scale_error: f64,
     misalignment_rad: [f64; 3],
     coning_correction: bool,
+    integration: &str,
     max_consecutive_rejections: u32,
     max_update_rate_rad_s: f64,
     star_rate_noise_gain_per_deg_s: f64,
@@ -99,6 +101,7 @@ fn mekf_run<'py>(
         initial_bias_rad_s,
         calibration: GyroCalibration { scale_error, misalignment_rad },
         coning_correction,
+        integration: parse_integration(integration)?,
         max_consecutive_rejections,
         max_update_rate_rad_s,
         star_rate_noise_gain_per_deg_s,
@@ -245,10 +248,25 @@ fn mekf_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("scale_error", c.calibration.scale_error)?;
     d.set_item("misalignment_rad", c.calibration.misalignment_rad.to_vec())?;
     d.set_item("coning_correction", c.coning_correction)?;
+    d.set_item("integration", name_of_integration(c.integration))?;
     d.set_item("max_consecutive_rejections", c.max_consecutive_rejections)?;
     d.set_item("max_update_rate_rad_s", c.max_update_rate_rad_s)?;
     d.set_item("star_rate_noise_gain_per_deg_s", c.star_rate_noise_gain_per_deg_s)?;
     Ok(d)
+}
+
+/// The MEKF's strapdown algorithms by name, as `mekf_run` takes them and `mekf_defaults` reports them.
+const INTEGRATION_NAMES: [(&str, Algorithm); 2] =
+    [("strapdown", Algorithm::Causal), ("two_sample", Algorithm::TwoSample)];
+
+fn parse_integration(value: &str) -> PyResult<Algorithm> {
+    INTEGRATION_NAMES.iter().find(|(n, _)| *n == value).map(|(_, a)| *a).ok_or_else(|| {
+        PyValueError::new_err(format!("integration: expected 'strapdown' or 'two_sample', got {value:?}"))
+    })
+}
+
+fn name_of_integration(a: Algorithm) -> &'static str {
+    INTEGRATION_NAMES.iter().find(|(_, v)| *v == a).map_or("?", |(n, _)| n)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

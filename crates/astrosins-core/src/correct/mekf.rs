@@ -10,10 +10,11 @@
 //! `δθ̇ = −[ω̂×] δθ + δb − η_v`, `δḃ = η_u`, so `F = [[−[ω̂×], I], [0, 0]]`.
 //!
 //! **Propagation** over one gyro period Tq with the calibrated increment `i = S^Δᵀ i^g/(1 − m)`
-//! ([`IncrementCorrector::apply`]): `φ = i + b̂ Tq + (1/12) a_prev × a` with `a = i + b̂ Tq`
-//! (two-sample coning correction with the previous interval's increment; Savage 1998, "Strapdown
-//! inertial navigation integration algorithm design part 1", J. Guidance 21(1), the Bortz equation
-//! truncated at second order), then `Λ̂ ← Λ̂ ∘ Λ(φ)`. Covariance `P ← Φ P Φᵀ + Q` with the exact
+//! ([`IncrementCorrector::apply`]): the rotation vector φ of the step from the causal window of the
+//! last six bias-corrected increments `a = i + b̂ Tq` — the SINS's own real-time strapdown algorithm
+//! ([`crate::integrate::strapdown::Algorithm::Causal`]: designed second-order coning terms and the
+//! sixth-order Magnus grades; the classical two-sample `a + (1/12) a_prev × a` of Savage 1998 is the
+//! `TwoSample` variant), then `Λ̂ ← Λ̂ ∘ Λ(φ)`. Covariance `P ← Φ P Φᵀ + Q` with the exact
 //! transition of `F` for a constant ω̂ over Tq:
 //! `Φ11 = exp(−[ω̂×]Tq) = C(Λ(φ))ᵀ`, `Φ12 = ∫₀^Tq exp(−[ω̂×]s) ds
 //!      = I Tq − [ω̂×](1 − cos θ)/|ω̂|² + [ω̂×]²(θ − sin θ)/|ω̂|³`, θ = |ω̂|Tq, `Φ21 = 0`, `Φ22 = I`,
@@ -61,7 +62,14 @@
 
 use crate::calibration::{GyroCalibration, IncrementCorrector};
 use crate::correct::error_state::{ErrorState, ProcessNoise, Transition};
+use crate::integrate::strapdown::Algorithm;
 use crate::math::{error_vector, mat3, vec3, Mat3, Mat6, Quat, Vec3};
+use crate::ring::Ring;
+
+/// Increments of the causal strapdown window (`Algorithm::Causal.window()`).
+const STRAPDOWN_WINDOW: usize = 6;
+const _: () =
+    assert!(STRAPDOWN_WINDOW >= Algorithm::Causal.window() && STRAPDOWN_WINDOW >= Algorithm::TwoSample.window());
 
 /// Chi-square(3) quantile at 99.9 % (the default NIS gate): `scipy.stats.chi2.ppf(0.999, 3)` = 16.266.
 pub const CHI2_3DOF_999: f64 = 16.266_236_196_238_1;
@@ -94,8 +102,12 @@ pub struct MekfConfig {
     pub initial_bias_rad_s: Vec3,
     /// Gyro calibration applied to every increment (scale error m, misalignment Δ).
     pub calibration: GyroCalibration,
-    /// Apply the second-order coning correction (1/12) a_prev × a.
+    /// Integrate with the coning (and higher) terms of `integration`; false: φ = a (first order).
     pub coning_correction: bool,
+    /// The strapdown algorithm: [`Algorithm::Causal`] (default, the SINS's real-time one) or the
+    /// classical [`Algorithm::TwoSample`] (a standard MEKF); the smoothed one needs look-ahead and is
+    /// refused.
+    pub integration: Algorithm,
     /// After this many consecutive gated AS samples the filter restarts its attitude from the next
     /// valid sample (a wrong start or a long outage must not lock the gate for good); 0 disables.
     pub max_consecutive_rejections: u32,
@@ -124,6 +136,7 @@ impl MekfConfig {
             initial_bias_rad_s: [0.0; 3],
             calibration: GyroCalibration::IDENTITY,
             coning_correction: true,
+            integration: Algorithm::Causal,
             max_consecutive_rejections: 20,
             max_update_rate_rad_s: f64::INFINITY,
             star_rate_noise_gain_per_deg_s: 0.0,
@@ -148,6 +161,8 @@ pub enum MekfConfigError {
     Calibration,
     /// The rate gate must be > 0 (may be infinite); the rate noise gain finite and ≥ 0.
     RateGate,
+    /// The integration must be causal (the filter has no look-ahead).
+    Integration,
 }
 
 /// What became of one gyro sample.
@@ -243,6 +258,8 @@ pub struct Mekf {
     /// Bias-corrected increment of the previous interval (coning term and rate extrapolation).
     a_prev: Vec3,
     have_prev: bool,
+    /// The last calibrated increments (no bias), oldest first: the strapdown window.
+    recent: Ring<Vec3, STRAPDOWN_WINDOW>,
     omega: Vec3,
     /// Transition of the last propagation (for the smoother).
     phi_last: Transition,
@@ -302,6 +319,9 @@ impl Mekf {
         if !(cal.scale_error.is_finite() && cal.scale_error.abs() < 0.5 && vec3::is_finite(cal.misalignment_rad)) {
             return Err(MekfConfigError::Calibration);
         }
+        if cfg.integration == Algorithm::Smoothed {
+            return Err(MekfConfigError::Integration);
+        }
         if cfg.max_update_rate_rad_s.is_nan()
             || cfg.max_update_rate_rad_s <= 0.0
             || !finite_nonneg(cfg.star_rate_noise_gain_per_deg_s)
@@ -320,6 +340,7 @@ impl Mekf {
             r_default: mat3::scale(&mat3::IDENTITY, s2),
             a_prev: [0.0; 3],
             have_prev: false,
+            recent: Ring::new(),
             omega: [0.0; 3],
             phi_last: Transition { a: mat3::IDENTITY, b: [[0.0; 3]; 3] },
             rejections: 0,
@@ -390,7 +411,9 @@ impl Mekf {
         }
         let tq = self.cfg.tq_s;
         // Calibrated body-axes increment plus the bias: a = S^Δᵀ i/(1 − m) + b̂ Tq.
-        let a = vec3::axpy(self.corrector.apply(dtheta_g_rad), tq, self.b);
+        let i = self.corrector.apply(dtheta_g_rad);
+        self.recent.slide(i);
+        let a = vec3::axpy(i, tq, self.b);
         if !self.initialized {
             // No attitude yet, but the rate is known (a sample off the gyro clock can be carried).
             self.omega = vec3::scale(a, 1.0 / tq);
@@ -398,10 +421,7 @@ impl Mekf {
             self.have_prev = true;
             return PropagateStatus::NotInitialized;
         }
-        let mut phi = a;
-        if self.cfg.coning_correction && self.have_prev {
-            phi = vec3::axpy(phi, 1.0 / 12.0, vec3::cross(self.a_prev, a));
-        }
+        let phi = if self.cfg.coning_correction { self.strapdown_rotation(a) } else { a };
         let dq = Quat::from_rotvec(phi);
         self.q = self.q.mul(&dq).normalized().unwrap_or(self.q);
         // Rate at the end of the interval: the interval mean a/Tq is the rate at mid-interval;
@@ -419,6 +439,22 @@ impl Mekf {
         self.phi_last = Transition::rotating(&dq, w_mean, tq);
         self.p.propagate(&self.phi_last, &self.process, tq);
         PropagateStatus::Propagated
+    }
+
+    /// The rotation vector of the step that ends with the bias-corrected increment `a`: the causal
+    /// strapdown window of the last increments at the current b̂ (completed with the oldest one at
+    /// the start: a constant rate, exact for one).
+    fn strapdown_rotation(&self, a: Vec3) -> Vec3 {
+        let alg = self.cfg.integration;
+        let n = alg.window();
+        let tq = self.cfg.tq_s;
+        let mut w = [[0.0; 3]; STRAPDOWN_WINDOW];
+        let held = self.recent.len();
+        for (k, slot) in w.iter_mut().enumerate().take(n) {
+            let j = (k + held).saturating_sub(n);
+            *slot = self.recent.get(j).map_or(a, |i| vec3::axpy(*i, tq, self.b));
+        }
+        w.get(..n).and_then(|win| alg.step(win)).map_or(a, |st| st.rotation_vector())
     }
 
     /// The transition matrix Φ of the last [`Mekf::propagate`] (identity before the first).

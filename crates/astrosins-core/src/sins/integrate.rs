@@ -4,7 +4,7 @@
 //!
 //! Two integrators, both producing one step (node to node) at a time:
 //! - [`Strapdown`]: every increment reaches the integrator, one update per Tq from a window of
-//!   neighbouring increments ([`crate::integrate`]).
+//!   neighbouring increments ([`crate::integrate::strapdown`]).
 //! - [`CubicIntegrator`] (the paper's scheme): each interval's pasted cubic ω̂(τ) (from
 //!   [`crate::sins::rate::CubicRates`]) integrated by fixed-step Dormand–Prince 5(4)
 //!   ([`crate::integrate::dopri5`]) of the MRP kinematics σ̇ = ¼B(σ)(ω̂ + b̂), one step (or two
@@ -13,6 +13,7 @@
 //! Both also give the rotation over a fraction τ of the last step (AS samples between nodes).
 
 use crate::integrate::dopri5;
+use crate::integrate::strapdown::{Algorithm, Step, MAX_WINDOW as MAX_STRAPDOWN_WINDOW};
 use crate::math::{mrp, vec3, Quat, Vec3};
 use crate::ring::Ring;
 use crate::sins::rate::Piece;
@@ -20,32 +21,101 @@ use crate::sins::rate::Piece;
 /// Pieces that may wait for the integration (start-up bursts; never reached in steady state).
 const PENDING_CAPACITY: usize = 4;
 
-/// The two-sample coning-corrected rotation vector of step s, φ = a_s + (1/12) a_{s−1} × a_s
-/// (Miller 1983, J. Guidance 6(4); Savage 1998, J. Guidance 21(1), the Bortz equation truncated at
-/// second order), with a = i + b̂·Tq.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Strapdown;
+/// Every increment integrated ([`crate::integrate::strapdown`]): in smoothed mode the centred window
+/// θ_{s−3}..θ_{s+3} (exact for polynomial rates of degree ≤ 5, coning error ≪ the two-sample
+/// algorithm's), in real time the causal window θ_{s−5}..θ_s.
+///
+/// Ends of a stretch. Smoothed: the first steps, which have no past, use the causal algorithm on the
+/// time-reversed window θ_{s+5}..θ_s (the rotation over a step reversed in time is the inverse one,
+/// exp(φ_rev) = exp(φ)⁻¹, and the reversed increments are −θ in reverse order); the last steps,
+/// which have no future, the causal window. Real time: the first five steps, with fewer past
+/// increments than the causal window, the two-sample algorithm.
+#[derive(Clone, Copy, Debug)]
+pub struct Strapdown {
+    alg: Algorithm,
+}
+
+/// One strapdown step, possibly computed in reversed time (module docs of [`Strapdown`]).
+#[derive(Clone, Copy, Debug)]
+pub struct NodeStep {
+    step: Step,
+    reversed: bool,
+}
+
+impl NodeStep {
+    /// ΔΛ_s: Λ_{s+1} = Λ_s ∘ ΔΛ_s.
+    #[must_use]
+    pub fn rotation(&self) -> Quat {
+        let r = self.step.rotation();
+        if self.reversed {
+            r.conj()
+        } else {
+            r
+        }
+    }
+
+    /// The rotation from t_s to t_s + τ·Tq. Reversed: Λ(t_s + τTq) = Λ_{s+1} ∘ R(1 − τ), R the
+    /// reversed step's partial rotation from t_{s+1} backwards.
+    #[must_use]
+    pub fn partial(&self, tau: f64) -> Quat {
+        if self.reversed {
+            self.rotation().mul(&self.step.partial(1.0 - tau))
+        } else {
+            self.step.partial(tau)
+        }
+    }
+}
 
 impl Strapdown {
-    /// Increments after step s the update needs.
+    /// The strapdown integration of `algorithm`.
+    #[must_use]
+    pub fn new(algorithm: Algorithm) -> Self {
+        Self { alg: algorithm }
+    }
+
+    /// Increments after step s the update needs (the causal window of the first steps reaches
+    /// [`Algorithm::Causal`]`.past()` ahead: within the SINS's rate look-ahead).
     #[must_use]
     pub fn look_ahead(&self) -> u64 {
-        0
+        match self.alg {
+            Algorithm::Smoothed => Algorithm::Causal.past() as u64,
+            other => other.future() as u64,
+        }
     }
 
-    /// The rotation over step `s` from the bias-corrected increments `a(s')`.
+    /// The step s from the bias-corrected increments `a(s')` of samples `0..count`.
     #[must_use]
-    pub fn step(&self, s: u64, a: impl Fn(u64) -> Vec3) -> Quat {
-        let cur = a(s);
-        let phi = if s > 0 { vec3::axpy(cur, 1.0 / 12.0, vec3::cross(a(s - 1), cur)) } else { cur };
-        Quat::from_rotvec(phi)
+    pub fn step(&self, s: u64, count: u64, a: impl Fn(u64) -> Vec3) -> Option<NodeStep> {
+        let (past, future) = (self.alg.past() as u64, self.alg.future() as u64);
+        let causal = Algorithm::Causal;
+        let cp = causal.past() as u64;
+        if self.alg == Algorithm::Smoothed && s < past && s + cp < count {
+            // No past: the causal algorithm in reversed time on θ_{s+5}, …, θ_s (negated).
+            let w = window(causal.window(), |k| vec3::scale(a(s + cp - k as u64), -1.0));
+            return causal.step(w.get(..causal.window())?).map(|step| NodeStep { step, reversed: true });
+        }
+        let (alg, back) = if self.alg == Algorithm::Smoothed && s + future >= count && s >= cp {
+            (causal, cp) // no future: the causal window
+        } else if self.alg == Algorithm::Causal && s < cp {
+            // Real time, fewer past increments than the window: the two-sample algorithm (its one
+            // past increment padded at s = 0, where it adds nothing: θ_0 × θ_0 = 0).
+            (Algorithm::TwoSample, Algorithm::TwoSample.past() as u64)
+        } else {
+            (self.alg, past)
+        };
+        let last = count.saturating_sub(1);
+        let w = window(alg.window(), |k| a((s + k as u64).saturating_sub(back).min(last)));
+        alg.step(w.get(..alg.window())?).map(|step| NodeStep { step, reversed: false })
     }
+}
 
-    /// The rotation over the first fraction τ ∈ [0, 1] of step `s` (constant rate inside the step).
-    #[must_use]
-    pub fn partial(&self, s: u64, tau: f64, a: impl Fn(u64) -> Vec3) -> Quat {
-        Quat::from_rotvec(vec3::scale(a(s), tau))
+/// The first `n` entries of a window filled by `f(k)`.
+fn window(n: usize, f: impl Fn(usize) -> Vec3) -> [Vec3; MAX_STRAPDOWN_WINDOW] {
+    let mut w = [[0.0; 3]; MAX_STRAPDOWN_WINDOW];
+    for (k, slot) in w.iter_mut().enumerate().take(n) {
+        *slot = f(k);
     }
+    w
 }
 
 /// The interval being integrated.

@@ -44,12 +44,13 @@ pub use correct::STAR_CAPACITY;
 pub use output::{Counters, SinsEstimate, OUTPUT_CAPACITY};
 
 use crate::correct::luenberger::Luenberger;
+use crate::integrate::strapdown::Algorithm;
 use crate::math::{vec3, Quat, Vec3};
 use clock::{Admit, Clock};
 use correct::{Attitude, CorrectionStage, NodeInput, NodeStars, StarRefusal, STARS_PER_NODE};
 use filter::IncrementFilter;
 use front::Front;
-use integrate::{CubicIntegrator, CubicStep, Strapdown};
+use integrate::{CubicIntegrator, CubicStep, NodeStep, Strapdown};
 use output::Output;
 use rate::{CubicRates, NodeRate, Piece};
 
@@ -80,7 +81,7 @@ pub enum Status {
 #[allow(clippy::large_enum_variant)]
 enum Motion {
     /// Every increment integrated ([`Integration::Strapdown`]).
-    Strapdown { integ: Strapdown, rate: NodeRate, look_ahead: u64, next_step: u64 },
+    Strapdown { integ: Strapdown, rate: NodeRate, look_ahead: u64, next_step: u64, last: Option<NodeStep> },
     /// The paper's scheme ([`Integration::PastedCubic`]).
     Cubic { filter: IncrementFilter, rates: CubicRates, integ: CubicIntegrator },
 }
@@ -117,9 +118,13 @@ impl Sins {
                 // angle polynomial of degree `sg_order + 1`.
                 let rate = NodeRate::new(cfg.sg_window, cfg.sg_order + 1, cfg.mode == Mode::RealTime)
                     .map_err(ConfigError::SavGol)?;
-                let integ = Strapdown;
+                let alg = match cfg.mode {
+                    Mode::Smoothed => Algorithm::Smoothed,
+                    Mode::RealTime => Algorithm::Causal,
+                };
+                let integ = Strapdown::new(alg);
                 let look_ahead = integ.look_ahead().max(rate.look_ahead());
-                Motion::Strapdown { integ, rate, look_ahead, next_step: 0 }
+                Motion::Strapdown { integ, rate, look_ahead, next_step: 0, last: None }
             }
             Integration::PastedCubic => Motion::Cubic {
                 filter: IncrementFilter::new(d.sg, cfg.sg_in_integration),
@@ -365,9 +370,12 @@ impl Sins {
             let b = self.correct.bias_rad_s();
             let tq = self.cfg.tq_s;
             let front = &self.front;
-            let dq = integ.step(s, |i| vec3::axpy(front.increment(i), tq, b));
-            if let Motion::Strapdown { next_step, .. } = &mut self.motion {
+            let step = integ.step(s, count, |i| vec3::axpy(front.increment(i), tq, b));
+            // The increments are screened finite; a step that cannot be formed holds the attitude.
+            let dq = step.map_or(Quat::IDENTITY, |st| st.rotation());
+            if let Motion::Strapdown { next_step, last, .. } = &mut self.motion {
                 *next_step = s + 1;
+                *last = step;
             }
             self.on_node(s + 1, dq, false, NodeSource::Strapdown);
         }
@@ -428,10 +436,7 @@ impl Sins {
             let tau = ((s.t_s - t_prev) / tq).clamp(0.0, 1.0);
             // ΔΛ(t_k → t_g) = ΔΛ(t_{g−1} → t_k)~ ∘ ΔΛ(t_{g−1} → t_g).
             let partial = match &self.motion {
-                Motion::Strapdown { integ, next_step, .. } => {
-                    let front = &self.front;
-                    integ.partial(next_step.saturating_sub(1), tau, |i| vec3::axpy(front.increment(i), tq, b))
-                }
+                Motion::Strapdown { last, .. } => last.map_or(Quat::IDENTITY, |st| st.partial(tau)),
                 Motion::Cubic { integ, .. } => integ.partial(tau, b),
             };
             *slot = Some(s.q.mul(&partial.conj_mul(dq)).normalized().unwrap_or(s.q));
