@@ -252,7 +252,6 @@ def optimum(seeds: list[int]) -> str:
     """Each estimator told the true noise against the optimum for the pass (the ratio the validation
     tests bound): route rows after 60 s, per axis, pooled over ``seeds`` on the default pass."""
     from astrosins import _toml as tomllib
-
     from astrosins import estimate
     from astrosins.config import EstimatorConfig, noise_from_table
 

@@ -8,9 +8,9 @@ import math
 from pathlib import Path
 
 import pytest
-from astrosins import _toml as tomllib
 from typer.testing import CliRunner
 
+from astrosins import _toml as tomllib
 from astrosins import config as cfg
 from astrosins import simulate
 from astrosins.cli import app

@@ -92,7 +92,6 @@ def _arcsec(x: np.ndarray) -> np.ndarray:
 
 def _true_noise(scn: BasiliskScenario) -> EstimatorConfig:
     from astrosins import _toml as tomllib
-
     from astrosins.config import noise_from_table
 
     return EstimatorConfig(noise=noise_from_table(tomllib.loads(bt.noise_toml(scn))["sensors"]))
