@@ -61,6 +61,9 @@ MEKF_FIELDS: dict[str, tuple[str, float]] = {
     "integration": ("integration", 1.0),
     "max_consecutive_rejections": ("max_consecutive_rejections", 1.0),
     "star_rate_noise_gain_per_deg_s": ("star_rate_noise_gain_per_deg_s", 1.0),
+    "star_time_sigma_s": ("star_time_sigma_s", 1.0),
+    "max_angular_accel_deg_s2": ("max_angular_accel_rad_s2", DEG),
+    "gyro_rate_limit_deg_s": ("gyro_rate_limit_rad_s", DEG),
 }
 # Python-only MEKF fields: the output decimation and the per-head noise table (no core counterpart);
 # the rate gate is None in Python for the core's +∞ (checked apart).

@@ -116,6 +116,9 @@ def mekf_run(
     max_consecutive_rejections: int,
     max_update_rate_rad_s: float,
     star_rate_noise_gain_per_deg_s: float,
+    star_time_sigma_s: float,
+    max_angular_accel_rad_s2: float,
+    gyro_rate_limit_rad_s: float,
     q0: Sequence[float] | None = None,
     smooth: bool = False,
 ) -> dict[str, Any]: ...

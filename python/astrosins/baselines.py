@@ -65,6 +65,7 @@ _OUTCOMES = {
     5: "bad_quaternion",
     6: "bad_noise",
     7: "rate_gated",
+    8: "reacquiring",
 }
 
 
@@ -92,7 +93,11 @@ class MekfConfig:
     only on routes; ``None`` (default) = the standard MEKF, every valid sample used. The estimator
     ``"mekf-gated"`` sets it to the SINS threshold (:attr:`astrosins.sins.SinsConfig.rate_threshold_deg_s`).
     ``star_rate_noise_gain_per_deg_s`` [1/(°/s)]: AS noise modelled as σ(ω) = σ·(1 + k·|ω̂|[°/s]), the
-    simulator's head model (0 = off)."""
+    simulator's head model (0 = off). ``star_time_sigma_s`` [s]: 1σ jitter of the AS time tags, adding
+    (σ_t ω̂)(σ_t ω̂)ᵀ to every AS noise covariance (0 = the ``[sensors]`` value, learned by
+    ``astrosins characterize``). ``max_angular_accel_deg_s2`` and ``gyro_rate_limit_deg_s``: the
+    increment screen's spike bound and the gyro's rate limit (``inf``: unknown, flat tops still
+    detected), as the SINS (docs/faults.md)."""
 
     gate_chi2: float = CORE_DEFAULTS["gate_chi2"]
     initial_attitude_sigma_arcsec: float = from_si(CORE_DEFAULTS["initial_attitude_sigma_rad"], ARCSEC_PER_RAD)
@@ -111,6 +116,9 @@ class MekfConfig:
         else from_si(CORE_DEFAULTS["max_update_rate_rad_s"], DEG_PER_RAD)
     )
     star_rate_noise_gain_per_deg_s: float = CORE_DEFAULTS["star_rate_noise_gain_per_deg_s"]
+    star_time_sigma_s: float = CORE_DEFAULTS["star_time_sigma_s"]
+    max_angular_accel_deg_s2: float = from_si(CORE_DEFAULTS["max_angular_accel_rad_s2"], DEG_PER_RAD)
+    gyro_rate_limit_deg_s: float = from_si(CORE_DEFAULTS["gyro_rate_limit_rad_s"], DEG_PER_RAD)
 
     @staticmethod
     def from_toml(table: dict[str, Any] | None, where: str = "[mekf]") -> MekfConfig:
@@ -135,7 +143,7 @@ class MekfConfig:
                 if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                     raise ValueError(f"{where}: {key} = {value!r} must be an integer ≥ 0")
                 kw[key] = value
-            elif key == "star_rate_noise_gain_per_deg_s":
+            elif key in ("star_rate_noise_gain_per_deg_s", "star_time_sigma_s", "max_angular_accel_deg_s2"):
                 kw[key] = _number(where, key, value)
             else:
                 kw[key] = _number(where, key, value, positive=True)
@@ -153,9 +161,14 @@ class MekfConfig:
         g = self.max_update_rate_deg_s
         if g is not None and (isinstance(g, bool) or not isinstance(g, int | float) or not g > 0):
             raise ValueError(f"{where}: max_update_rate_deg_s = {g!r} must be > 0 [°/s] (None: no rate gate)")
-        k = self.star_rate_noise_gain_per_deg_s
-        if not (math.isfinite(k) and k >= 0):
-            raise ValueError(f"{where}: star_rate_noise_gain_per_deg_s = {k!r} must be finite and ≥ 0")
+        for key in ("star_rate_noise_gain_per_deg_s", "star_time_sigma_s"):
+            k = getattr(self, key)
+            if not (math.isfinite(k) and k >= 0):
+                raise ValueError(f"{where}: {key} = {k!r} must be finite and ≥ 0")
+        if math.isnan(self.max_angular_accel_deg_s2):
+            raise ValueError(f"{where}: max_angular_accel_deg_s2 is NaN (≤ 0 disables the spike screen)")
+        if not self.gyro_rate_limit_deg_s > 0:
+            raise ValueError(f"{where}: gyro_rate_limit_deg_s = {self.gyro_rate_limit_deg_s!r} must be > 0 (inf: unknown)")
         if self.output_period_s is not None and not (math.isfinite(self.output_period_s) and self.output_period_s > 0):
             raise ValueError(f"{where}: output_period_s = {self.output_period_s!r} must be > 0")
 
@@ -228,10 +241,11 @@ def merge_heads(heads: Sequence[StarData]) -> StarData:
 
 @dataclass(frozen=True)
 class MekfResult:
-    """A whole run with its diagnostics: ``estimate`` (with ``sigma``), per-star ``nis`` and
-    ``outcome`` (``"accepted"``, ``"gated"``, ``"initialized"``, ``"restarted"``, ``"unused"``, …),
-    ``cov`` (N, 6, 6) error-state covariance of (δθ, δb) at the estimate rows, ``sigma_bias``
-    [rad/s] and ``core_s`` (seconds in the native run)."""
+    """A whole run with its diagnostics: ``estimate`` (with ``sigma`` and ``quality``), per-star
+    ``nis`` and ``outcome`` (``"accepted"``, ``"gated"``, ``"initialized"``, ``"restarted"``,
+    ``"reacquiring"``, ``"unused"``, …), ``cov`` (N, 6, 6) error-state covariance of (δθ, δb) at the
+    estimate rows, ``sigma_bias`` [rad/s], ``counters`` (AS outcomes and the increment screen's
+    ``gyro_spikes``, ``gyro_saturated``, ``bad_increments``) and ``core_s`` (seconds in the native run)."""
 
     estimate: EstimateData
     nis: F64
@@ -239,6 +253,7 @@ class MekfResult:
     cov: F64
     sigma_bias: F64
     core_s: float
+    counters: dict[str, int] = field(default_factory=dict)
 
 
 def star_noise_body(star: StarData, star_noise_rad: float, heads: dict[int, HeadNoise]) -> F64:
@@ -325,6 +340,9 @@ def run_mekf_detailed(
             math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG
         ),
         star_rate_noise_gain_per_deg_s=config.star_rate_noise_gain_per_deg_s,
+        star_time_sigma_s=config.star_time_sigma_s or noise.star_time_sigma_s,
+        max_angular_accel_rad_s2=config.max_angular_accel_deg_s2 * RAD_PER_DEG,
+        gyro_rate_limit_rad_s=config.gyro_rate_limit_deg_s * RAD_PER_DEG,
         q0=q0,
         smooth=smooth,
     )
@@ -338,9 +356,13 @@ def run_mekf_detailed(
         out["bias"][keep],
         method=name if config.max_update_rate_deg_s is None else f"{name}-gated",
         sigma=out["sigma"][keep],
+        quality=np.asarray(out["quality"], dtype=bool)[keep],
     )
     outcome = np.array([_OUTCOMES.get(int(c), "unused") for c in out["outcome"]], dtype=object)
-    return MekfResult(est, out["nis"], outcome, out["cov"][keep], out["sigma_bias"][keep], float(out["core_s"]))
+    counters = {str(k): int(v) for k, v in dict(out["counters"]).items()}
+    return MekfResult(
+        est, out["nis"], outcome, out["cov"][keep], out["sigma_bias"][keep], float(out["core_s"]), counters
+    )
 
 
 def run_mekf(

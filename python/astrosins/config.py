@@ -8,6 +8,7 @@ Layout (every table optional)::
     rrw_arcsec_s_rt_s = 1e-4        # gyro rate random walk ["/s/√s]
     star_noise_arcsec = 0.33        # AS noise, 1σ per axis ["]
     star_rate_noise_gain_per_deg_s = 0.0   # k of σ(ω) = σ(1 + k|ω|[°/s]) (the MEKF's; 0 = off)
+    star_time_sigma_s = 0.0         # 1σ jitter of the AS time tags [s]: adds (σ_t ω)(σ_t ω)ᵀ (0 = none)
     [sensors.heads.0]               # per-head AS noise for the MEKF, the [mekf.heads.N] layout:
     q_bh = [1.0, 0.0, 0.0, 0.0]     #  mounting quaternion (head z = boresight)
     noise_arcsec = [0.5, 0.5, 4.0]  #  1σ about the head x, y, z axes ["]
@@ -18,7 +19,8 @@ Layout (every table optional)::
                                     #  their intervals): information, accepted and not used
 
 ``[mekf] heads`` and ``[mekf] star_rate_noise_gain_per_deg_s``, when given, take precedence over
-the ``[sensors]`` ones. Defaults are those of the paper's scenario
+the ``[sensors]`` ones; a ``star_time_sigma_s`` > 0 of ``[sins]`` or ``[mekf]`` over the
+``[sensors]`` one. Defaults are those of the paper's scenario
 (:meth:`SensorNoise.paper_default`). An unknown table or
 key is an error that names it.
 """
@@ -45,6 +47,7 @@ SENSOR_KEYS = (
     "rrw_arcsec_s_rt_s",
     "star_noise_arcsec",
     "star_rate_noise_gain_per_deg_s",
+    "star_time_sigma_s",
     "heads",
 )
 
@@ -96,6 +99,7 @@ def noise_from_table(table: dict[str, Any], where: str = "config") -> SensorNois
     gain = 0.0
     if "star_rate_noise_gain_per_deg_s" in table:
         gain = _positive(where, "star_rate_noise_gain_per_deg_s", table["star_rate_noise_gain_per_deg_s"])
+    tag = _positive(where, "star_time_sigma_s", table["star_time_sigma_s"]) if "star_time_sigma_s" in table else 0.0
     heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()
     if "heads" in table:
         from astrosins.baselines import MekfConfig
@@ -105,7 +109,7 @@ def noise_from_table(table: dict[str, Any], where: str = "config") -> SensorNois
         except ValueError as exc:
             raise ConfigError(f"{where}: {exc}") from None
         heads = tuple((i, h.q_bh, h.noise_arcsec) for i, h in sorted(parsed.items()))
-    return SensorNoise(arw, rrw, star, heads, gain)
+    return SensorNoise(arw, rrw, star, heads, gain, tag)
 
 
 def load_config(path: str | Path | None) -> EstimatorConfig:

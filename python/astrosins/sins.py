@@ -189,7 +189,8 @@ def _native_kwargs(
         "max_angular_accel_rad_s2": cfg.max_angular_accel_deg_s2 * RAD_PER_DEG,
         "gyro_rate_limit_rad_s": cfg.gyro_rate_limit_deg_s * RAD_PER_DEG,
         "star_rate_noise_gain_per_deg_s": float(noise.star_rate_noise_gain_per_deg_s),
-        "star_time_sigma_s": cfg.star_time_sigma_s,
+        # [sins] wins when it sets one; else the sensor's (learned by astrosins characterize).
+        "star_time_sigma_s": cfg.star_time_sigma_s or float(noise.star_time_sigma_s),
     }
 
 

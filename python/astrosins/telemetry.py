@@ -314,13 +314,15 @@ class SensorNoise:
     ``star_noise_rad``: AS noise, 1σ per axis [rad] (combined quaternion);
     ``star_heads``: per-head noise ``(head index, q_bh, 1σ about the head axes ["])`` for the MEKF
     (``[mekf.heads.N]`` layout, z = boresight); ``star_rate_noise_gain_per_deg_s``: k of
-    σ(ω) = σ(1 + k|ω|[°/s]) (0 = off)."""
+    σ(ω) = σ(1 + k|ω|[°/s]) (0 = off); ``star_time_sigma_s``: 1σ jitter of the AS time tags [s] (the
+    attitude moves by ω·δt while a tag is wrong by δt; 0 = none)."""
 
     arw_rad_rt_s: float
     rrw_rad_s_rt_s: float
     star_noise_rad: float
     star_heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()
     star_rate_noise_gain_per_deg_s: float = 0.0
+    star_time_sigma_s: float = 0.0
 
     @staticmethod
     def paper_default() -> SensorNoise:

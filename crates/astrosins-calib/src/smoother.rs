@@ -22,7 +22,7 @@
 //! zero after every update), so the forward a-posteriori and a-priori error means are zero and only
 //! the smoothed corrections propagate backwards. Memory: ≈1 KB per gyro sample.
 
-use astrosins_core::correct::mekf::{Mekf, MekfConfig, MekfConfigError, UpdateOutcome};
+use astrosins_core::correct::mekf::{Mekf, MekfConfig, MekfConfigError, MekfCounters, UpdateOutcome};
 use astrosins_core::math::{error_vector, mat3, vec3, Mat3, Quat, Vec3};
 use astrosins_core::math::{mat6, Mat6};
 
@@ -61,10 +61,13 @@ pub struct Estimates {
     pub sigma_bias: Vec<Vec3>,
     /// Full covariance at every row.
     pub p: Vec<Mat6>,
+    /// False where the filter cannot vouch for the row (a gyro saturation not yet followed by a
+    /// re-acquisition of the attitude, [`Mekf::quality`]).
+    pub quality: Vec<bool>,
 }
 
 impl Estimates {
-    fn push(&mut self, t: f64, q: Quat, omega: Vec3, bias: Vec3, p: &Mat6) {
+    fn push(&mut self, t: f64, q: Quat, omega: Vec3, bias: Vec3, p: &Mat6, quality: bool) {
         let s = |i: usize| p[i][i].max(0.0).sqrt();
         self.t.push(t);
         self.q.push(q);
@@ -73,6 +76,7 @@ impl Estimates {
         self.sigma_att.push([s(0), s(1), s(2)]);
         self.sigma_bias.push([s(3), s(4), s(5)]);
         self.p.push(*p);
+        self.quality.push(quality);
     }
 }
 
@@ -81,6 +85,8 @@ impl Estimates {
 pub struct MekfRun {
     pub estimates: Estimates,
     pub star: Vec<StarResult>,
+    /// The filter's counters at the end of the pass (AS outcomes, gyro spikes and saturation).
+    pub counters: MekfCounters,
 }
 
 /// Why a run could not start.
@@ -120,6 +126,8 @@ struct Step {
     phi: Mat6,
     /// The filter restarted at this step: the backward pass does not cross it.
     restart: bool,
+    /// [`Mekf::quality`] after the updates at this step.
+    quality: bool,
 }
 
 fn check_times(t_gyro: &[f64], star: &[StarSample]) -> Result<(), RunError> {
@@ -140,7 +148,7 @@ fn forward(
     star: &[StarSample],
     q0: Option<Quat>,
     mut record: impl FnMut(&Mekf, Step),
-) -> Result<Vec<StarResult>, RunError> {
+) -> Result<(Vec<StarResult>, MekfCounters), RunError> {
     check_times(t_gyro, star)?;
     let mut f = Mekf::new(cfg).map_err(RunError::Config)?;
     let mut results = vec![StarResult { nis: f64::NAN, outcome: None }; star.len()];
@@ -203,11 +211,12 @@ fn forward(
                     omega: post.omega_b_rad_s,
                     phi,
                     restart,
+                    quality: f.quality(),
                 },
             );
         }
     }
-    Ok(results)
+    Ok((results, *f.counters()))
 }
 
 /// Runs the MEKF over a whole pass; one estimate row per gyro sample from initialisation on.
@@ -219,12 +228,13 @@ pub fn run_mekf(
     q0: Option<Quat>,
 ) -> Result<MekfRun, RunError> {
     let mut est = Estimates::default();
-    let results =
-        forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| est.push(s.t, s.q_post, s.omega, s.b_post, &s.p_post))?;
+    let (results, counters) = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| {
+        est.push(s.t, s.q_post, s.omega, s.b_post, &s.p_post, s.quality);
+    })?;
     if est.t.is_empty() && !t_gyro.is_empty() {
         return Err(RunError::NoAttitude);
     }
-    Ok(MekfRun { estimates: est, star: results })
+    Ok(MekfRun { estimates: est, star: results, counters })
 }
 
 /// Forward MEKF plus backward RTS pass: smoothed estimates at every gyro sample.
@@ -236,7 +246,7 @@ pub fn smooth(
     q0: Option<Quat>,
 ) -> Result<MekfRun, RunError> {
     let mut steps: Vec<Step> = Vec::with_capacity(t_gyro.len());
-    let results = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| steps.push(s))?;
+    let (results, counters) = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| steps.push(s))?;
     let Some(last) = steps.last() else {
         return Err(RunError::NoAttitude);
     };
@@ -266,9 +276,11 @@ pub fn smooth(
     for (k, s) in steps.iter().enumerate() {
         // ω̂ = corrected gyro rate + b̂: replace the forward bias by the smoothed one.
         let omega = vec3::add(vec3::sub(s.omega, s.b_post), bs[k]);
-        est.push(s.t, qs[k], omega, bs[k], &ps[k]);
+        // A row the forward filter could not vouch for stays flagged: the backward pass does not
+        // cross the re-acquisition that ends such a stretch, so nothing repairs it.
+        est.push(s.t, qs[k], omega, bs[k], &ps[k], s.quality);
     }
-    Ok(MekfRun { estimates: est, star: results })
+    Ok(MekfRun { estimates: est, star: results, counters })
 }
 
 /// Isotropic body noise `σ² I` [rad²].

@@ -7,8 +7,10 @@
 //! `α_max·Tq² + 8·1.4826·MAD + 6·σ_i` on some axis: the change of increment a body can make with
 //! angular acceleration α_max in one step, the local spread of the increments (robust: median
 //! absolute deviation, scaled to σ for Gaussian data), and six times the increment noise σ_i. A spike
-//! is replaced by the median (the motion of its neighbours) and counted; the window keeps the
-//! replacement, so a burst of up to half the window is caught too.
+//! is replaced by the straight line through the previous accepted increments of the window, one step
+//! on (least squares per axis: the motion of its neighbours, causal), and counted; the window keeps the
+//! replacement, so a burst of up to half the window is caught too. (The median itself lags by half the
+//! window: ω̇·3Tq² = 10″ at 1 °/s² and 32 Hz, where the line's error is of order ω̈·Tq³.)
 //!
 //! **Saturation** (a rate beyond the gyro's range): the gyro outputs its limit, so the increments of
 //! that axis are flat-topped. Detected when an increment reaches the configured rate limit (×0.999), or
@@ -17,7 +19,7 @@
 //! The estimator cannot carry the attitude through a saturation: the caller flags its outputs and
 //! re-acquires the attitude from the star tracker.
 
-use crate::math::Vec3;
+use crate::math::{vec3, Vec3};
 use crate::ring::Ring;
 
 /// Increments in the median window (the current one and the six before it).
@@ -41,7 +43,7 @@ const NOISE_K: f64 = 6.0;
 pub struct Screened {
     /// The increment to use [rad].
     pub increment: Vec3,
-    /// It was a spike (replaced by the median of its neighbours).
+    /// It was a spike (replaced by the line through its predecessors).
     pub spike: bool,
     /// The gyro is saturated at this increment.
     pub saturated: bool,
@@ -96,22 +98,36 @@ impl Screen {
     /// Screens a finite increment (body or gyro axes, as long as the caller is consistent).
     pub fn check(&mut self, x: Vec3) -> Screened {
         let saturated = self.saturation(x);
-        let (increment, spike) = match self.spike_median(x) {
-            Some(m) => (m, true),
-            None => (x, false),
-        };
+        let (increment, spike) = if self.is_spike(x) { (self.predicted(), true) } else { (x, false) };
         self.recent.slide(increment);
         Screened { increment, spike, saturated }
     }
 
-    /// The median of the window with `x` when `x` is a spike, else None.
-    fn spike_median(&self, x: Vec3) -> Option<Vec3> {
+    /// The next increment on the least-squares line through the window's increments (oldest first).
+    fn predicted(&self) -> Vec3 {
+        let n = self.recent.len() as f64;
+        let j_mean = 0.5 * (n - 1.0);
+        let mut mean = [0.0; 3];
+        for r in self.recent.iter() {
+            mean = vec3::axpy(mean, 1.0 / n, *r);
+        }
+        let (mut sxx, mut sxy) = (0.0, [0.0; 3]);
+        for (j, r) in self.recent.iter().enumerate() {
+            let dj = j as f64 - j_mean;
+            sxx += dj * dj;
+            sxy = vec3::axpy(sxy, dj, vec3::sub(*r, mean));
+        }
+        let slope = if sxx > 0.0 { vec3::scale(sxy, 1.0 / sxx) } else { [0.0; 3] };
+        vec3::axpy(mean, n - j_mean, slope)
+    }
+
+    /// True when `x` departs from the median of the window with it beyond the threshold (module docs).
+    fn is_spike(&self, x: Vec3) -> bool {
         let c = &self.cfg;
         if !(c.max_angular_accel_rad_s2.is_finite() && c.max_angular_accel_rad_s2 > 0.0) || self.recent.len() < 4 {
-            return None;
+            return false;
         }
         let physical = c.max_angular_accel_rad_s2 * c.tq_s * c.tq_s + NOISE_K * c.increment_sigma_rad;
-        let mut med = [0.0; 3];
         let mut spike = false;
         for axis in 0..3 {
             let mut v = [0.0; SPIKE_WINDOW];
@@ -130,12 +146,11 @@ impl Screen {
                 *d = (val - m).abs();
             }
             let mad = median_of(&mut dev[..n]);
-            med[axis] = m;
             if (x[axis] - m).abs() > physical + SPREAD_K * MAD_TO_SIGMA * mad {
                 spike = true;
             }
         }
-        spike.then_some(med)
+        spike
     }
 
     fn saturation(&mut self, x: Vec3) -> bool {

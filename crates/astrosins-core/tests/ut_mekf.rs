@@ -171,9 +171,18 @@ fn bad_numbers_are_rejected_with_a_status() {
     assert!(!f.is_initialized());
     let q = Quat::from_rotvec([0.1, 0.2, 0.3]);
     assert_eq!(f.update_default(&q).outcome, UpdateOutcome::Initialized);
-    let before = f.state();
+    // A bad increment is replaced by the previous one (rate hold, as the SINS) and counted: the
+    // filter ends where a twin fed the previous increment in its place ends.
+    let mut twin = f.clone();
     assert_eq!(f.propagate([f64::NAN, 0.0, 0.0]), PropagateStatus::InvalidIncrement);
     assert_eq!(f.propagate([0.0, f64::INFINITY, 0.0]), PropagateStatus::InvalidIncrement);
+    assert_eq!(f.propagate([0.6, 0.0, 0.0]), PropagateStatus::InvalidIncrement); // > MAX_INCREMENT_RAD
+    for _ in 0..3 {
+        assert_eq!(twin.propagate([1e-4, 0.0, 0.0]), PropagateStatus::Propagated);
+    }
+    assert_eq!(f.state(), twin.state());
+    assert_eq!(f.counters().bad_increments, 3);
+    let before = f.state();
     let r_nan = [[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     assert_eq!(f.update(&q, &r_nan).outcome, UpdateOutcome::InvalidNoise);
     assert_eq!(f.state(), before);

@@ -15,6 +15,18 @@ const MEAS_OFFSET_RAD: f64 = 2.0 * RAD_PER_ARCSEC;
 /// Scaling R by g² and the rate-noise path compute the same numbers up to rounding of ≈1e-12 entries.
 const SCALED_R_REL_TOL: f64 = 1e-12;
 
+/// A real gyro's increments differ in their last digits (its noise); identical increments at ≥ 1 °/s
+/// are the increment screen's flat-top signature of a saturation (`astrosins_core::screen`). The
+/// constant-rate increments here alternate by ±1e-11 rad (2e-6″, far below every tolerance) so that
+/// they read as a working gyro.
+const DITHER_RAD: f64 = 1e-11;
+
+/// The increment of step `k` at the constant rate `omega`: ω·Tq with the dither.
+fn increment(omega: [f64; 3], k: usize) -> [f64; 3] {
+    let d = if k % 2 == 0 { DITHER_RAD } else { -DITHER_RAD };
+    vec3::add(vec3::scale(omega, TQ), [d; 3])
+}
+
 fn cfg(gate_rad_s: f64) -> MekfConfig {
     MekfConfig { max_update_rate_rad_s: gate_rad_s, ..MekfConfig::paper_default() }
 }
@@ -47,7 +59,7 @@ fn trace_p11(s: &MekfState) -> f64 {
 fn drive(f: &mut Mekf, twin: &mut Mekf, q0: &Quat, omega: [f64; 3], steps: usize) -> Vec<UpdateOutcome> {
     let mut out = Vec::new();
     for k in 1..=steps {
-        let inc = vec3::scale(omega, TQ);
+        let inc = increment(omega, k);
         f.propagate(inc);
         twin.propagate(inc);
         if k % STAR_EVERY == 0 {
@@ -188,8 +200,8 @@ fn rate_dependent_noise_scales_r_by_the_square_of_the_growth() {
         let mut g = Mekf::new(&MekfConfig::paper_default()).expect("cfg");
         assert!(f.initialize(&q0) && g.initialize(&q0));
         for step in 1..=20 * STAR_EVERY {
-            f.propagate(vec3::scale(omega, TQ));
-            g.propagate(vec3::scale(omega, TQ));
+            f.propagate(increment(omega, step));
+            g.propagate(increment(omega, step));
             if step % STAR_EVERY == 0 {
                 let qm = measurement(&q0, omega, step as f64 * TQ);
                 let grow = 1.0 + k * g.rate_norm_rad_s() / RAD_PER_DEG;
@@ -208,7 +220,7 @@ fn rate_dependent_noise_scales_r_by_the_square_of_the_growth() {
         let mut h = Mekf::new(&MekfConfig::paper_default()).expect("cfg");
         assert!(h.initialize(&q0));
         for step in 1..=20 * STAR_EVERY {
-            h.propagate(vec3::scale(omega, TQ));
+            h.propagate(increment(omega, step));
             if step % STAR_EVERY == 0 {
                 h.update(&measurement(&q0, omega, step as f64 * TQ), &r);
             }
@@ -232,7 +244,7 @@ fn after_maneuver(offsets_arcsec: &[f64]) -> (Mekf, Vec<UpdateOutcome>, MekfStat
     let w = 2.0 * RAD_PER_DEG;
     let mut angle = 0.0;
     for k in 1..=4 * STAR_EVERY {
-        f.propagate([w * TQ, 0.0, 0.0]);
+        f.propagate(increment([w, 0.0, 0.0], k));
         angle += w * TQ;
         if k % STAR_EVERY == 0 {
             let q = Quat::from_rotvec([angle, 0.0, 0.0]);

@@ -5,7 +5,7 @@ use crate::arrays::{check_cols, from_rows, row};
 use astrosins_calib::smoother::{self, MekfRun, StarSample};
 use astrosins_core::bound::{self, BoundError, SteadyState};
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::correct::mekf::{self, MekfConfig, UpdateOutcome};
+use astrosins_core::correct::mekf::{self, MekfConfig, MekfCounters, UpdateOutcome};
 use astrosins_core::integrate::strapdown::Algorithm;
 use astrosins_core::math::Quat;
 use numpy::ndarray::{Array1, Array3};
@@ -24,22 +24,27 @@ fn outcome_code(o: Option<UpdateOutcome>) -> i64 {
         Some(UpdateOutcome::InvalidQuaternion) => 5,
         Some(UpdateOutcome::InvalidNoise) => 6,
         Some(UpdateOutcome::RateGated) => 7,
+        Some(UpdateOutcome::Reacquiring) => 8,
     }
 }
 
 /// Runs the MEKF (or, with `smooth=True`, the MEKF and the RTS smoother) over a whole pass.
 /// Returns a dict of arrays: `t, q, omega, bias, sigma, sigma_bias, cov` (6×6 error-state covariance
 /// of (δθ, δb) with truth = Λ̂ ∘ δΛ(δθ), b = b̂ + δb; one row per gyro sample from
-/// initialisation on), `nis, outcome` (per star sample; outcome 0 unused, 1 accepted, 2 gated,
-/// 3 initialised, 4 restarted, 5 invalid quaternion, 6 invalid noise, 7 rate-gated) and `core_s` (seconds spent
-/// in the Rust run, conversions excluded).
+/// initialisation on), `quality` (per row: false where the filter cannot vouch for it, after a gyro
+/// saturation until the attitude is re-acquired), `nis, outcome` (per star sample; outcome 0 unused,
+/// 1 accepted, 2 gated, 3 initialised, 4 restarted, 5 invalid quaternion, 6 invalid noise, 7
+/// rate-gated, 8 waiting for a re-acquisition), `counters` (a dict: AS outcomes, `gyro_spikes`,
+/// `gyro_saturated`, `bad_increments`) and `core_s` (seconds spent in the Rust run, conversions
+/// excluded).
 #[pyfunction]
 #[pyo3(signature = (
     t_gyro, dtheta, t_star, q_star, valid, r_star, *, tq_s, arw_rad_rt_s, rrw_rad_s_rt_s,
     star_noise_rad, gate_chi2, initial_attitude_sigma_rad, initial_bias_sigma_rad_s,
     initial_bias_rad_s, scale_error, misalignment_rad, coning_correction, integration,
     max_consecutive_rejections, max_update_rate_rad_s,
-    star_rate_noise_gain_per_deg_s, q0=None, smooth=false
+    star_rate_noise_gain_per_deg_s, star_time_sigma_s, max_angular_accel_rad_s2, gyro_rate_limit_rad_s,
+    q0=None, smooth=false
 ))]
 #[allow(clippy::too_many_arguments)]
 fn mekf_run<'py>(
@@ -65,6 +70,9 @@ fn mekf_run<'py>(
     max_consecutive_rejections: u32,
     max_update_rate_rad_s: f64,
     star_rate_noise_gain_per_deg_s: f64,
+    star_time_sigma_s: f64,
+    max_angular_accel_rad_s2: f64,
+    gyro_rate_limit_rad_s: f64,
     q0: Option<[f64; 4]>,
     smooth: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -105,6 +113,9 @@ fn mekf_run<'py>(
         max_consecutive_rejections,
         max_update_rate_rad_s,
         star_rate_noise_gain_per_deg_s,
+        star_time_sigma_s,
+        max_angular_accel_rad_s2,
+        gyro_rate_limit_rad_s,
     };
     let t_g: Vec<f64> = tg.to_vec();
     let d_g: Vec<[f64; 3]> = (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect();
@@ -147,6 +158,8 @@ fn mekf_run<'py>(
         }
     }
     out.set_item("cov", cov.into_pyarray(py))?;
+    out.set_item("quality", Array1::from(e.quality.clone()).into_pyarray(py))?;
+    out.set_item("counters", counters_dict(py, &run.counters)?)?;
     out.set_item("nis", Array1::from(run.star.iter().map(|s| s.nis).collect::<Vec<_>>()).into_pyarray(py))?;
     out.set_item(
         "outcome",
@@ -154,6 +167,21 @@ fn mekf_run<'py>(
     )?;
     out.set_item("core_s", core_s)?;
     Ok(out)
+}
+
+fn counters_dict<'py>(py: Python<'py>, c: &MekfCounters) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("accepted", c.accepted)?;
+    d.set_item("gated", c.gated)?;
+    d.set_item("rate_gated", c.rate_gated)?;
+    d.set_item("initialized", c.initialized)?;
+    d.set_item("restarted", c.restarted)?;
+    d.set_item("invalid", c.invalid)?;
+    d.set_item("reacquiring", c.reacquiring)?;
+    d.set_item("gyro_spikes", c.gyro_spikes)?;
+    d.set_item("gyro_saturated", c.gyro_saturated)?;
+    d.set_item("bad_increments", c.bad_increments)?;
+    Ok(d)
 }
 
 fn steady_dict<'py>(py: Python<'py>, r: Result<SteadyState, BoundError>) -> PyResult<Bound<'py, PyDict>> {
@@ -252,6 +280,9 @@ fn mekf_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("max_consecutive_rejections", c.max_consecutive_rejections)?;
     d.set_item("max_update_rate_rad_s", c.max_update_rate_rad_s)?;
     d.set_item("star_rate_noise_gain_per_deg_s", c.star_rate_noise_gain_per_deg_s)?;
+    d.set_item("star_time_sigma_s", c.star_time_sigma_s)?;
+    d.set_item("max_angular_accel_rad_s2", c.max_angular_accel_rad_s2)?;
+    d.set_item("gyro_rate_limit_rad_s", c.gyro_rate_limit_rad_s)?;
     Ok(d)
 }
 

@@ -14,7 +14,7 @@ use crate::sins::config::{MAX_INCREMENT_RAD, MAX_SG_WINDOW};
 pub struct Checked {
     /// The calibrated increment to use, or None (not finite or not physical: hold the previous one).
     pub raw: Option<Vec3>,
-    /// A spike, replaced by the median of its neighbours.
+    /// A spike, replaced by the line through its predecessors ([`crate::screen`]).
     pub spike: bool,
     /// The gyro is saturated.
     pub saturated: bool,

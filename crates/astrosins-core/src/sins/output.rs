@@ -38,7 +38,7 @@ pub struct Counters {
     pub gyro_samples: u64,
     /// Non-finite increments replaced.
     pub bad_increments: u64,
-    /// Spikes replaced by the median of their neighbours ([`crate::screen`]).
+    /// Spikes replaced by the line through their predecessors ([`crate::screen`]).
     pub gyro_spikes: u64,
     /// Increments at saturation (flat top or the configured rate limit).
     pub gyro_saturated: u64,

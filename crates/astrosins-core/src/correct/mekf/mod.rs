@@ -44,182 +44,58 @@
 //! error that a residual calibration error builds up over a maneuver (≈ |δΔ|·angle turned: 4″ × 75°
 //! ≈ 5″ on `agile`) is not in the propagated P, and the first samples after the maneuver fail the NIS
 //! gate. After a rate-gated stretch (until the next accepted sample) an NIS-rejected sample becomes a
-//! candidate; when the next NIS-rejected sample's residual agrees with it,
-//! `(z − z_c)ᵀ (2R)⁻¹ (z − z_c) ≤ gate_chi2` (two independent samples of the same attitude error;
-//! an isolated outlier does not agree with its neighbour), the attitude restarts from that sample
+//! candidate; when the next NIS-rejected sample agrees with it, the attitude restarts from that sample
 //! *keeping b̂ and its covariance* (P11 = R, P12 = 0, P22 kept), like the SINS's attitude reset after a
 //! gap. Reported as [`UpdateOutcome::Restarted`] (a discontinuity the smoother does not cross). The
 //! generic restart after `max_consecutive_rejections` reopens the bias covariance instead, which on
-//! `agile` costs ≈ 10 % bias RMS. Only a rate-gated filter ever re-acquires.
+//! `agile` costs ≈ 10 % bias RMS. Only a rate-gated or saturated filter ever re-acquires.
+//!
+//! **Agreement in the inertial frame.** Two samples agree when their errors in the **inertial** frame,
+//! ε = rotvec(Λ_m ∘ Λ̂~), differ by less than the gate: `d_Bᵀ (2R)⁻¹ d_B ≤ gate_chi2` with
+//! `d_B = Λ̂~ ∘ (ε − ε_c) ∘ Λ̂` (two independent samples of one attitude error; the propagation noise
+//! between them, ≪ R, neglected). A wrong attitude carried by correct increments is a constant
+//! inertial rotation (Λ̂ = P ∘ Λ), while its body-axes residual turns with the body: a 10° error turns
+//! by 10° × 0.06° = 40″ between two samples 0.125 s apart at 0.5 °/s, far beyond the ≈ 3″ of the gate,
+//! so a body-axes test never re-acquires a large error (the SINS's rule, `sins::correct`). An isolated
+//! outlier does not agree with its neighbour.
+//!
+//! **Increment screen.** Every increment passes the SINS's screen ([`crate::screen`]) before use:
+//! a spike (an increment no body motion explains, ×1000) is replaced by the line through its predecessors
+//! and counted ([`MekfCounters::gyro_spikes`]); a saturation (a flat top, or the configured rate
+//! limit) is counted and the increments no longer carry the attitude: every AS sample from then on is
+//! only a candidate of a re-acquisition ([`UpdateOutcome::Reacquiring`]: no Kalman update, so no bias
+//! is learnt from the error), until two agreeing samples (inertial frame, above) restart the attitude
+//! keeping b̂. Until then [`Mekf::quality`] is false: the estimates cannot be vouched for. A non-finite
+//! or unphysical increment is replaced by the previous one (rate hold) and counted.
 //!
 //! **Rate-dependent noise.** With `star_rate_noise_gain_per_deg_s` = k > 0 the AS noise is modelled as
 //! σ(ω) = σ·(1 + k·|ω̂|[°/s]) (the simulator's head model, docs/scenario.md), i.e. every R is scaled by
-//! (1 + k·|ω̂|/(1 °/s))² before use; k = 0 (default) leaves R as given.
+//! (1 + k·|ω̂|/(1 °/s))² before use; k = 0 (default) leaves R as given. With a time-tag error of 1σ
+//! `star_time_sigma_s` = σ_t the measured attitude is that of t + δt, off by ω·δt about ω: every R gets
+//! `σ_t² ω̂ ω̂ᵀ` added (0 = none).
 //!
 //! **Per-head noise.** A head with mounting quaternion `Λ_h` (head frame relative to B) and noise
 //! σ = (σ_x, σ_y, σ_z) about its own axes (z = boresight, larger) has `R_body = C_h diag(σ²) C_hᵀ`,
 //! [`head_noise_body`]. The combined AS stream uses the isotropic `σ_st² I` of the configuration.
 
-use crate::calibration::{GyroCalibration, IncrementCorrector};
+use crate::calibration::IncrementCorrector;
 use crate::correct::error_state::{ErrorState, ProcessNoise, Transition};
 use crate::integrate::strapdown::Algorithm;
 use crate::math::{error_vector, mat3, vec3, Mat3, Mat6, Quat, Vec3};
 use crate::ring::Ring;
+use crate::screen::Screen;
+
+mod config;
+
+pub use config::{
+    MekfConfig, MekfConfigError, MekfCounters, PropagateStatus, UpdateOutcome, CHI2_3DOF_99, CHI2_3DOF_999,
+    MAX_INCREMENT_RAD, UNIT_NORM_TOL,
+};
 
 /// Increments of the causal strapdown window (`Algorithm::Causal.window()`).
 const STRAPDOWN_WINDOW: usize = 6;
 const _: () =
     assert!(STRAPDOWN_WINDOW >= Algorithm::Causal.window() && STRAPDOWN_WINDOW >= Algorithm::TwoSample.window());
-
-/// Chi-square(3) quantile at 99.9 % (the default NIS gate): `scipy.stats.chi2.ppf(0.999, 3)` = 16.266.
-pub const CHI2_3DOF_999: f64 = 16.266_236_196_238_1;
-/// Chi-square(3) quantile at 99 %: `scipy.stats.chi2.ppf(0.99, 3)` = 11.345.
-pub const CHI2_3DOF_99: f64 = 11.344_866_730_144_373;
-
-/// A unit quaternion is accepted when `| |Λ| − 1 | ≤` this (AS quaternions arrive normalised to float
-/// precision; 1e-6 leaves room for single-precision telemetry, ≈ 0.2 arcsec of equivalent rotation).
-pub const UNIT_NORM_TOL: f64 = 1e-6;
-
-/// Configuration of the MEKF (SI units). Validated once by [`Mekf::new`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MekfConfig {
-    /// Gyro sampling period Tq [s] (one increment per Tq).
-    pub tq_s: f64,
-    /// Gyro angle random walk σ_v [rad/√s] (per-increment σ = σ_v √Tq).
-    pub arw_rad_rt_s: f64,
-    /// Gyro rate random walk σ_u [rad/s/√s] (bias drift).
-    pub rrw_rad_s_rt_s: f64,
-    /// Isotropic AS noise σ_st [rad], 1σ per axis, of the combined quaternion ([`Mekf::update_default`]).
-    pub star_noise_rad: f64,
-    /// NIS gate: a measurement with `zᵀS⁻¹z` above this is rejected (chi-square(3) quantile;
-    /// `f64::INFINITY` disables gating).
-    pub gate_chi2: f64,
-    /// Initial attitude 1σ per axis [rad] when the filter starts from an AS sample or a given Λ̂.
-    pub initial_attitude_sigma_rad: f64,
-    /// Initial bias 1σ per axis [rad/s].
-    pub initial_bias_sigma_rad_s: f64,
-    /// Initial bias estimate b̂₀ [rad/s].
-    pub initial_bias_rad_s: Vec3,
-    /// Gyro calibration applied to every increment (scale error m, misalignment Δ).
-    pub calibration: GyroCalibration,
-    /// Integrate with the coning (and higher) terms of `integration`; false: φ = a (first order).
-    pub coning_correction: bool,
-    /// The strapdown algorithm: [`Algorithm::Causal`] (default, the SINS's real-time one) or the
-    /// classical [`Algorithm::TwoSample`] (a standard MEKF); the smoothed one needs look-ahead and is
-    /// refused.
-    pub integration: Algorithm,
-    /// After this many consecutive gated AS samples the filter restarts its attitude from the next
-    /// valid sample (a wrong start or a long outage must not lock the gate for good); 0 disables.
-    pub max_consecutive_rejections: u32,
-    /// Rate gate [rad/s]: an AS sample is skipped ([`UpdateOutcome::RateGated`]) while |ω̂| exceeds it.
-    /// Must be > 0; `f64::INFINITY` (default) disables the gate.
-    pub max_update_rate_rad_s: f64,
-    /// Rate-dependent AS noise σ(ω) = σ·(1 + k·|ω̂|[°/s]): k per °/s, finite and ≥ 0 (default 0 = off).
-    pub star_rate_noise_gain_per_deg_s: f64,
-}
-
-impl MekfConfig {
-    /// Defaults of the reference scenario (DESIGN.md §5, §7): Tq = 1/32 s, 0.013″ per increment,
-    /// RRW 1e-4 ″/s/√s, 0.33″ AS noise, 99.9 % gate, initial σ of 1° in attitude and 10 ″/s in bias.
-    #[must_use]
-    pub fn paper_default() -> Self {
-        let arcsec = crate::math::RAD_PER_ARCSEC;
-        let tq = 1.0 / 32.0;
-        Self {
-            tq_s: tq,
-            arw_rad_rt_s: 0.013 * arcsec / libm::sqrt(tq),
-            rrw_rad_s_rt_s: 1e-4 * arcsec,
-            star_noise_rad: 0.33 * arcsec,
-            gate_chi2: CHI2_3DOF_999,
-            initial_attitude_sigma_rad: crate::math::RAD_PER_DEG,
-            initial_bias_sigma_rad_s: 10.0 * arcsec,
-            initial_bias_rad_s: [0.0; 3],
-            calibration: GyroCalibration::IDENTITY,
-            coning_correction: true,
-            integration: Algorithm::Causal,
-            max_consecutive_rejections: 20,
-            max_update_rate_rad_s: f64::INFINITY,
-            star_rate_noise_gain_per_deg_s: 0.0,
-        }
-    }
-}
-
-/// Why a configuration was refused.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MekfConfigError {
-    /// Tq must be finite and > 0.
-    SamplePeriod,
-    /// ARW and RRW must be finite and ≥ 0.
-    GyroNoise,
-    /// The AS noise must be finite and > 0.
-    StarNoise,
-    /// The gate must be > 0 (may be infinite).
-    Gate,
-    /// Initial σ must be finite and > 0; b̂₀ finite.
-    Initial,
-    /// Scale error must be finite with |m| < 0.5, misalignment finite.
-    Calibration,
-    /// The rate gate must be > 0 (may be infinite); the rate noise gain finite and ≥ 0.
-    RateGate,
-    /// The integration must be causal (the filter has no look-ahead).
-    Integration,
-}
-
-/// What became of one gyro sample.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PropagateStatus {
-    /// The state and covariance were propagated over Tq.
-    Propagated,
-    /// The filter has no attitude yet (no AS sample and no given Λ̂): the sample was ignored.
-    NotInitialized,
-    /// A non-finite increment: ignored, state unchanged.
-    InvalidIncrement,
-}
-
-/// What became of one AS sample.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum UpdateOutcome {
-    /// Used in a Kalman update.
-    Accepted,
-    /// Rejected by the NIS gate (state unchanged).
-    Gated,
-    /// The first valid sample: the attitude was initialised from it (no update).
-    Initialized,
-    /// After `max_consecutive_rejections` gated samples, or on re-acquisition after a rate-gated
-    /// stretch (module docs): the attitude restarted from this sample.
-    Restarted,
-    /// Not finite, or not unit within [`UNIT_NORM_TOL`]: ignored.
-    InvalidQuaternion,
-    /// The noise matrix is not finite, or S is not invertible: ignored.
-    InvalidNoise,
-    /// |ω̂| above `max_update_rate_rad_s`: not used (state unchanged; covariance by propagation only).
-    RateGated,
-}
-
-/// How many AS samples ended in each [`UpdateOutcome`] since [`Mekf::new`] (saturating).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct MekfCounters {
-    pub accepted: u32,
-    pub gated: u32,
-    pub rate_gated: u32,
-    pub initialized: u32,
-    pub restarted: u32,
-    pub invalid: u32,
-}
-
-impl MekfCounters {
-    fn count(&mut self, outcome: UpdateOutcome) {
-        let c = match outcome {
-            UpdateOutcome::Accepted => &mut self.accepted,
-            UpdateOutcome::Gated => &mut self.gated,
-            UpdateOutcome::RateGated => &mut self.rate_gated,
-            UpdateOutcome::Initialized => &mut self.initialized,
-            UpdateOutcome::Restarted => &mut self.restarted,
-            UpdateOutcome::InvalidQuaternion | UpdateOutcome::InvalidNoise => &mut self.invalid,
-        };
-        *c = c.saturating_add(1);
-    }
-}
 
 /// Result of [`Mekf::update`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -249,6 +125,7 @@ pub struct MekfState {
 pub struct Mekf {
     cfg: MekfConfig,
     corrector: IncrementCorrector,
+    screen: Screen,
     q: Quat,
     b: Vec3,
     p: ErrorState,
@@ -258,6 +135,8 @@ pub struct Mekf {
     /// Bias-corrected increment of the previous interval (coning term and rate extrapolation).
     a_prev: Vec3,
     have_prev: bool,
+    /// The last screened gyro-axes increment (what a bad one is replaced by).
+    last_raw: Vec3,
     /// The last calibrated increments (no bias), oldest first: the strapdown window.
     recent: Ring<Vec3, STRAPDOWN_WINDOW>,
     omega: Vec3,
@@ -267,16 +146,10 @@ pub struct Mekf {
     counters: MekfCounters,
     /// Since the last accepted sample a sample was rate-gated (re-acquisition armed).
     after_rate_gate: bool,
-    /// Residual of the last NIS-rejected sample while armed (the re-acquisition candidate).
+    /// A gyro saturation: the attitude must be re-acquired before the next update (module docs).
+    reacquire_pending: bool,
+    /// Inertial-frame error ε of the last candidate sample while armed (module docs).
     candidate: Option<Vec3>,
-}
-
-fn finite_nonneg(x: f64) -> bool {
-    x.is_finite() && x >= 0.0
-}
-
-fn finite_pos(x: f64) -> bool {
-    x.is_finite() && x > 0.0
 }
 
 /// `C_h diag(σ_x², σ_y², σ_z²) C_hᵀ`: the body-axes noise of a head with mounting quaternion `q_bh`
@@ -297,41 +170,18 @@ impl Mekf {
     /// Validates the configuration once; the filter starts uninitialised (no attitude) until
     /// [`Mekf::initialize`] or the first valid AS sample.
     pub fn new(cfg: &MekfConfig) -> Result<Self, MekfConfigError> {
-        if !finite_pos(cfg.tq_s) {
-            return Err(MekfConfigError::SamplePeriod);
-        }
-        if !(finite_nonneg(cfg.arw_rad_rt_s) && finite_nonneg(cfg.rrw_rad_s_rt_s)) {
-            return Err(MekfConfigError::GyroNoise);
-        }
-        if !finite_pos(cfg.star_noise_rad) {
-            return Err(MekfConfigError::StarNoise);
-        }
-        if cfg.gate_chi2.is_nan() || cfg.gate_chi2 <= 0.0 {
-            return Err(MekfConfigError::Gate);
-        }
-        if !(finite_pos(cfg.initial_attitude_sigma_rad)
-            && finite_pos(cfg.initial_bias_sigma_rad_s)
-            && vec3::is_finite(cfg.initial_bias_rad_s))
-        {
-            return Err(MekfConfigError::Initial);
-        }
-        let cal = &cfg.calibration;
-        if !(cal.scale_error.is_finite() && cal.scale_error.abs() < 0.5 && vec3::is_finite(cal.misalignment_rad)) {
-            return Err(MekfConfigError::Calibration);
-        }
-        if cfg.integration == Algorithm::Smoothed {
-            return Err(MekfConfigError::Integration);
-        }
-        if cfg.max_update_rate_rad_s.is_nan()
-            || cfg.max_update_rate_rad_s <= 0.0
-            || !finite_nonneg(cfg.star_rate_noise_gain_per_deg_s)
-        {
-            return Err(MekfConfigError::RateGate);
-        }
+        cfg.validate()?;
         let s2 = cfg.star_noise_rad * cfg.star_noise_rad;
+        let screen = crate::screen::config_for(
+            cfg.tq_s,
+            cfg.arw_rad_rt_s,
+            cfg.max_angular_accel_rad_s2,
+            cfg.gyro_rate_limit_rad_s,
+        );
         Ok(Self {
             cfg: *cfg,
-            corrector: IncrementCorrector::new(cal),
+            corrector: IncrementCorrector::new(&cfg.calibration),
+            screen: Screen::new(screen),
             q: Quat::IDENTITY,
             b: cfg.initial_bias_rad_s,
             p: Self::initial_covariance(cfg),
@@ -340,12 +190,14 @@ impl Mekf {
             r_default: mat3::scale(&mat3::IDENTITY, s2),
             a_prev: [0.0; 3],
             have_prev: false,
+            last_raw: [0.0; 3],
             recent: Ring::new(),
             omega: [0.0; 3],
             phi_last: Transition { a: mat3::IDENTITY, b: [[0.0; 3]; 3] },
             rejections: 0,
             counters: MekfCounters::default(),
             after_rate_gate: false,
+            reacquire_pending: false,
             candidate: None,
         })
     }
@@ -369,6 +221,13 @@ impl Mekf {
         self.initialized
     }
 
+    /// False while the filter cannot vouch for its attitude: after a gyro saturation, until the
+    /// attitude is re-acquired from the AS (module docs, increment screen).
+    #[must_use]
+    pub fn quality(&self) -> bool {
+        !self.reacquire_pending
+    }
+
     /// Starts (or restarts) from a given attitude with the configured initial covariance and b̂₀.
     /// Returns false (and changes nothing) for a non-finite or non-unit quaternion.
     pub fn initialize(&mut self, q_bi: &Quat) -> bool {
@@ -381,6 +240,7 @@ impl Mekf {
         self.initialized = true;
         self.rejections = 0;
         self.after_rate_gate = false;
+        self.reacquire_pending = false;
         self.candidate = None;
         true
     }
@@ -403,15 +263,34 @@ impl Mekf {
         q.is_finite() && (q.norm() - 1.0).abs() <= UNIT_NORM_TOL
     }
 
+    /// The increment to use for `dtheta_g_rad`: screened (spikes replaced, saturation noted), or the
+    /// previous one when it is not finite or not physical. Counts what it found.
+    fn screened(&mut self, dtheta_g_rad: Vec3) -> (Vec3, bool) {
+        if !(vec3::is_finite(dtheta_g_rad) && vec3::norm(dtheta_g_rad) <= MAX_INCREMENT_RAD) {
+            self.counters.bad_increments = self.counters.bad_increments.saturating_add(1);
+            return (self.last_raw, false);
+        }
+        let s = self.screen.check(dtheta_g_rad);
+        if s.spike {
+            self.counters.gyro_spikes = self.counters.gyro_spikes.saturating_add(1);
+        }
+        if s.saturated {
+            self.counters.gyro_saturated = self.counters.gyro_saturated.saturating_add(1);
+            // The increments no longer carry the attitude: re-acquire it from the AS, learn no bias.
+            self.reacquire_pending = true;
+            self.candidate = None;
+        }
+        self.last_raw = s.increment;
+        (s.increment, true)
+    }
+
     /// Propagates over one gyro period with the gyro-axes increment `dtheta_g_rad` [rad] (the IB
     /// output of eq. (1) over (t − Tq, t]).
     pub fn propagate(&mut self, dtheta_g_rad: Vec3) -> PropagateStatus {
-        if !vec3::is_finite(dtheta_g_rad) {
-            return PropagateStatus::InvalidIncrement;
-        }
+        let (raw, valid) = self.screened(dtheta_g_rad);
         let tq = self.cfg.tq_s;
         // Calibrated body-axes increment plus the bias: a = S^Δᵀ i/(1 − m) + b̂ Tq.
-        let i = self.corrector.apply(dtheta_g_rad);
+        let i = self.corrector.apply(raw);
         self.recent.slide(i);
         let a = vec3::axpy(i, tq, self.b);
         if !self.initialized {
@@ -419,7 +298,7 @@ impl Mekf {
             self.omega = vec3::scale(a, 1.0 / tq);
             self.a_prev = a;
             self.have_prev = true;
-            return PropagateStatus::NotInitialized;
+            return if valid { PropagateStatus::NotInitialized } else { PropagateStatus::InvalidIncrement };
         }
         let phi = if self.cfg.coning_correction { self.strapdown_rotation(a) } else { a };
         let dq = Quat::from_rotvec(phi);
@@ -438,7 +317,11 @@ impl Mekf {
         // Φ = [[A, B], [0, I]], A = C(ΔΛ)ᵀ = exp(−[ω̂×]Tq), B = Φ12 (module docs).
         self.phi_last = Transition::rotating(&dq, w_mean, tq);
         self.p.propagate(&self.phi_last, &self.process, tq);
-        PropagateStatus::Propagated
+        if valid {
+            PropagateStatus::Propagated
+        } else {
+            PropagateStatus::InvalidIncrement
+        }
     }
 
     /// The rotation vector of the step that ends with the bias-corrected increment `a`: the causal
@@ -483,6 +366,15 @@ impl Mekf {
         &self.counters
     }
 
+    /// R of a sample at the filter's rate ω̂: `(1 + k|ω̂|)² R + σ_t² ω̂ ω̂ᵀ` (module docs).
+    fn noise_at_rate(&self, r_given: &Mat3) -> Mat3 {
+        let rate = self.rate_norm_rad_s();
+        // σ(ω) = σ·(1 + k·|ω̂|[°/s]) (the simulator's head model): R scales by the square.
+        let grow = 1.0 + self.cfg.star_rate_noise_gain_per_deg_s * rate / crate::math::RAD_PER_DEG;
+        let tag = vec3::scale(self.omega, self.cfg.star_time_sigma_s);
+        mat3::add(&mat3::scale(r_given, grow * grow), &mat3::outer(tag, tag))
+    }
+
     fn update_inner(&mut self, q_meas: &Quat, r_given: &Mat3) -> UpdateStatus {
         let none = |outcome| UpdateStatus { accepted: false, nis: f64::NAN, residual_rad: [0.0; 3], outcome };
         if !Self::unit_ok(q_meas) {
@@ -491,17 +383,14 @@ impl Mekf {
         if !r_given.iter().all(|r| r.iter().all(|x| x.is_finite())) {
             return none(UpdateOutcome::InvalidNoise);
         }
-        let rate = self.rate_norm_rad_s();
-        // σ(ω) = σ·(1 + k·|ω̂|[°/s]) (the simulator's head model): R scales by the square.
-        let grow = 1.0 + self.cfg.star_rate_noise_gain_per_deg_s * rate / crate::math::RAD_PER_DEG;
-        let r_scaled = mat3::scale(r_given, grow * grow);
+        let r_scaled = self.noise_at_rate(r_given);
         let r_body = &r_scaled;
         if !r_body.iter().all(|r| r.iter().all(|x| x.is_finite())) {
             return none(UpdateOutcome::InvalidNoise);
         }
         // Rate gate (the paper's SINS rule, module docs): no update above it; a first sample still
         // initialises the attitude, a pending restart waits for a sample below the gate.
-        if self.initialized && rate > self.cfg.max_update_rate_rad_s {
+        if self.initialized && self.rate_norm_rad_s() > self.cfg.max_update_rate_rad_s {
             self.after_rate_gate = true;
             self.candidate = None;
             return none(UpdateOutcome::RateGated);
@@ -523,23 +412,23 @@ impl Mekf {
             return none(if restart { UpdateOutcome::Restarted } else { UpdateOutcome::Initialized });
         }
         let z = error_vector(&self.q, q_meas);
+        if self.reacquire_pending {
+            // After a saturation: no update until two samples agree on the attitude (module docs).
+            let outcome = if self.candidate_agrees(q_meas, r_body) {
+                self.reacquire(q_meas, r_body);
+                UpdateOutcome::Restarted
+            } else {
+                UpdateOutcome::Reacquiring
+            };
+            return UpdateStatus { accepted: false, nis: f64::NAN, residual_rad: z, outcome };
+        }
         let Some((k, nis)) = self.p.gain_and_nis(z, r_body) else {
             return none(UpdateOutcome::InvalidNoise);
         };
         if nis > self.cfg.gate_chi2 {
-            if self.after_rate_gate {
-                if let Some(zc) = self.candidate {
-                    if self.agrees(z, zc, r_body) {
-                        self.reacquire(q_meas, r_body);
-                        return UpdateStatus {
-                            accepted: false,
-                            nis,
-                            residual_rad: z,
-                            outcome: UpdateOutcome::Restarted,
-                        };
-                    }
-                }
-                self.candidate = Some(z);
+            if self.after_rate_gate && self.candidate_agrees(q_meas, r_body) {
+                self.reacquire(q_meas, r_body);
+                return UpdateStatus { accepted: false, nis, residual_rad: z, outcome: UpdateOutcome::Restarted };
             }
             self.rejections = self.rejections.saturating_add(1);
             return UpdateStatus { accepted: false, nis, residual_rad: z, outcome: UpdateOutcome::Gated };
@@ -557,13 +446,18 @@ impl Mekf {
         UpdateStatus { accepted: true, nis, residual_rad: z, outcome: UpdateOutcome::Accepted }
     }
 
-    /// Two residuals of the same attitude error with independent noise R each: `(z − z_c)ᵀ(2R)⁻¹(z − z_c)`
-    /// within the NIS gate (the propagation noise between two AS samples is ≪ R and neglected).
-    fn agrees(&self, z: Vec3, zc: Vec3, r_body: &Mat3) -> bool {
-        let d = vec3::sub(z, zc);
-        mat3::inverse(&mat3::scale(r_body, 2.0))
-            .map(|w| vec3::dot(d, mat3::mul_vec(&w, d)))
-            .is_some_and(|x| x.is_finite() && x <= self.cfg.gate_chi2)
+    /// True when `q_meas` agrees with the candidate (module docs: inertial-frame errors,
+    /// `d_Bᵀ(2R)⁻¹d_B` within the NIS gate); otherwise `q_meas` becomes the candidate.
+    fn candidate_agrees(&mut self, q_meas: &Quat, r_body: &Mat3) -> bool {
+        let eps = q_meas.mul(&self.q.conj()).canonical().to_rotvec();
+        let agrees = self.candidate.is_some_and(|prev| {
+            let d_b = self.q.rotate_inverse(vec3::sub(eps, prev));
+            mat3::inverse(&mat3::scale(r_body, 2.0))
+                .map(|w| vec3::dot(d_b, mat3::mul_vec(&w, d_b)))
+                .is_some_and(|x| x.is_finite() && x <= self.cfg.gate_chi2)
+        });
+        self.candidate = Some(eps);
+        agrees
     }
 
     /// Attitude-only restart from `q_meas` (module docs, re-acquisition): P11 = R, P12 = 0, b̂ and P22 kept.
@@ -572,6 +466,7 @@ impl Mekf {
         self.p.reset_attitude(r_body);
         self.rejections = 0;
         self.after_rate_gate = false;
+        self.reacquire_pending = false;
         self.candidate = None;
     }
 
