@@ -109,7 +109,9 @@ class HeadCharacterization:
     """One star stream (``head`` −1 = the combined AS quaternion): body-axes covariance, σ about
     its principal axes (ascending; the last is a head's boresight) with 1σ-equivalent intervals,
     ``q_bh`` the principal frame as a mounting quaternion (z = the noisiest axis), rate bins
-    (|ω| [rad/s], σ [rad], se [rad], count) and the rate gain k [1/(°/s)] with its significance."""
+    (|ω| [rad/s], σ [rad], se [rad], count), the rate gain k [1/(°/s)] with its significance, and the
+    time-tag jitter σ_t [s] with the standard error of σ_t² [s²] and whether it is reported (the
+    star residuals along the body rate grow as |ω|·σ_t; ``star_noise.rs``)."""
 
     head: int
     n_samples: int
@@ -125,6 +127,9 @@ class HeadCharacterization:
     rate_gain_per_deg_s: float
     rate_gain_sigma_per_deg_s: float
     rate_gain_significant: bool
+    time_sigma_s: float = 0.0
+    time_var_se_s2: float = math.inf
+    time_sigma_significant: bool = False
 
     @property
     def sigma_per_axis_rad(self) -> float:
@@ -308,6 +313,9 @@ def characterize_star(
                 float(r["rate_gain_per_deg_s"]),
                 float(r["rate_gain_sigma_per_deg_s"]),
                 bool(r["rate_gain_significant"]),
+                float(r["time_sigma_s"]),
+                float(r["time_var_se_s2"]),
+                bool(r["time_sigma_significant"]),
             )
         )
     return tuple(out)
@@ -343,6 +351,7 @@ def characterize(
     star_ok = False
     star_noise = default.star_noise_rad
     gain = 0.0
+    tag = 0.0
     if star is None:
         warnings.append("star: no star file: the default star-tracker noise is used")
     elif g is not None:
@@ -363,6 +372,15 @@ def characterize(
             star_noise = math.sqrt(float(np.mean([h.sigma_per_axis_rad**2 for h in heads])))
             gains = [h.rate_gain_per_deg_s for h in heads if h.rate_gain_significant]
             gain = float(np.mean(gains)) if gains else 0.0
+            jitter = [h for h in heads if h.time_sigma_significant]
+            if jitter:
+                tag = float(np.mean([h.time_sigma_s for h in jitter]))
+                warnings.append(
+                    f"star: the time tags jitter by σ_t ≈ {tag * 1e3:.3g} ms (the star residuals along the body "
+                    f"rate grow as |ω|·σ_t, head{'s' if len(jitter) > 1 else ''} "
+                    f"{', '.join(str(h.head) for h in jitter)}): modelled as star noise; the attitude on fast "
+                    "motion is worse than the tracker's own noise allows — check the tracker's time stamping"
+                )
     per_head = tuple(
         (h.head, h.q_bh, tuple(float(s) / RAD_PER_ARCSEC for s in h.principal_sigma_rad)) for h in heads if h.head >= 0
     )
@@ -370,6 +388,7 @@ def characterize(
         SensorNoise(arw, rrw, star_noise),
         star_heads=per_head,  # type: ignore[arg-type]
         star_rate_noise_gain_per_deg_s=gain,
+        star_time_sigma_s=tag,
     )
     for w in warnings:
         log.warning("%s", w)

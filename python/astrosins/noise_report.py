@@ -52,6 +52,7 @@ def to_toml(ch: Characterization, sources: str = "") -> str:
         "rrw_arcsec_s_rt_s": _g(n.rrw_rad_s_rt_s / RAD_PER_ARCSEC),
         "star_noise_arcsec": _g(n.star_noise_rad / RAD_PER_ARCSEC),
         "star_rate_noise_gain_per_deg_s": _g(n.star_rate_noise_gain_per_deg_s),
+        "star_time_sigma_s": _g(n.star_time_sigma_s),
     }
     lines += _table("sensors", sensors)
     for idx, q, sig in n.star_heads:

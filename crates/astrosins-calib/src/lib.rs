@@ -9,4 +9,5 @@ pub mod alignment;
 pub mod allan;
 pub mod smoother;
 pub mod star_noise;
+pub mod star_time;
 pub mod stats;

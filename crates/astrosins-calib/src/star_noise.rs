@@ -22,6 +22,10 @@
 //! **Rate dependence.** The triples binned by body rate |ω| (gyro) give σ per bin; the weighted
 //! line σ(ω) = σ0 + c·|ω| gives the gain k = c/σ0 of the model σ(ω) = σ0(1 + k|ω|) (the MEKF's and
 //! the simulator's), reported when c exceeds [`RATE_GAIN_Z`] of its standard error.
+//!
+//! **Time-tag jitter** (tags wrong by a white δ_k, noise `ω δ_k` along the body rate): learned by
+//! [`crate::star_time`] from the same triples; when it is reported, Σ and the rate gain are those
+//! of its tag-free fit (the components across the rate).
 
 use crate::stats::{chi2_quantile, solve_spd, sym3_eigen};
 use astrosins_core::calibration::{GyroCalibration, IncrementCorrector};
@@ -114,8 +118,10 @@ pub struct Triple {
     pub t_s: f64,
     /// s_k, body axes [rad].
     pub s_rad: Vec3,
-    /// Mean body rate over the two intervals [rad/s].
+    /// Mean body rate over the two intervals [rad/s] (norm of `omega_rad_s`).
     pub rate_rad_s: f64,
+    /// Mean body-rate vector over the two intervals [rad/s], body axes.
+    pub omega_rad_s: Vec3,
     /// T_k + T_{k+1} [s] (the gyro's angle-random-walk share is N² times this).
     pub span_s: f64,
 }
@@ -139,8 +145,15 @@ pub fn second_differences(track: &GyroTrack, t: &[f64], q: &[Quat]) -> Vec<Tripl
         if let Some((e_prev, dt_prev, _)) = prev {
             if (dt - dt_prev).abs() <= SPACING_TOL * dt.max(dt_prev) {
                 let s = vec3::sub(e, r.rotate_inverse(e_prev));
-                let turned = track.between(t[k - 2], t[k]).map(|x| vec3::norm(x.to_rotvec())).unwrap_or(0.0);
-                out.push(Triple { t_s: t[k - 1], s_rad: s, rate_rad_s: turned / (dt + dt_prev), span_s: dt + dt_prev });
+                let turned = track.between(t[k - 2], t[k]).map(|x| x.to_rotvec()).unwrap_or([0.0; 3]);
+                let w = vec3::scale(turned, 1.0 / (dt + dt_prev));
+                out.push(Triple {
+                    t_s: t[k - 1],
+                    s_rad: s,
+                    rate_rad_s: vec3::norm(w),
+                    omega_rad_s: w,
+                    span_s: dt + dt_prev,
+                });
             }
         }
         prev = Some((e, dt, t[k]));
@@ -229,6 +242,11 @@ pub struct StarNoiseEstimate {
     pub rate_gain_per_deg_s: f64,
     pub rate_gain_sigma_per_deg_s: f64,
     pub rate_gain_significant: bool,
+    /// The time-tag jitter ([`crate::star_time`]): σ_t [s], the standard error of σ_t² [s²], and
+    /// whether it is reported (then Σ, its principal values and the rate gain are the tag-free fit's).
+    pub time_sigma_s: f64,
+    pub time_var_se_s2: f64,
+    pub time_sigma_significant: bool,
 }
 
 /// Star noise from one head's triples with the gyro's share removed: `arw2_rad2_s` = N² [rad²/s]
@@ -270,7 +288,7 @@ pub fn estimate_star_noise(triples: &[Triple], arw2_rad2_s: f64, arw2_var: f64, 
         let var = (2.0 * vals[i] * vals[i] / edf_s + g_var) / 36.0;
         pedf[i] = if star > 0.0 { 2.0 * star * star / var } else { 0.0 };
     }
-    StarNoiseEstimate {
+    let plain = StarNoiseEstimate {
         n_triples: n,
         n_clipped: n - used.len(),
         cov_rad2: cov,
@@ -281,11 +299,19 @@ pub fn estimate_star_noise(triples: &[Triple], arw2_rad2_s: f64, arw2_var: f64, 
         rate_gain_per_deg_s: k,
         rate_gain_sigma_per_deg_s: k_sigma,
         rate_gain_significant: significant,
-    }
+        time_sigma_s: 0.0,
+        time_var_se_s2: f64::INFINITY,
+        time_sigma_significant: false,
+    };
+    crate::star_time::with_time_tags(triples, &keep, &gyro, plain)
 }
 
 /// σ per axis in each rate bin with enough triples: (mean |ω|, σ, standard error of σ, count).
-fn rate_bins(triples: &[Triple], keep: &[bool], gyro: &dyn Fn(&Triple) -> f64) -> Vec<(f64, f64, f64, usize)> {
+pub(crate) fn rate_bins(
+    triples: &[Triple],
+    keep: &[bool],
+    gyro: &dyn Fn(&Triple) -> f64,
+) -> Vec<(f64, f64, f64, usize)> {
     let mut out = Vec::new();
     for w in RATE_BIN_EDGES_DEG_S.windows(2) {
         let (lo, hi) = (w[0] * RAD_PER_DEG, w[1] * RAD_PER_DEG);
@@ -314,7 +340,7 @@ fn rate_bins(triples: &[Triple], keep: &[bool], gyro: &dyn Fn(&Triple) -> f64) -
 
 /// Weighted line σ = a + c·|ω|[°/s] through the bins; k = c/a and its standard error (delta method).
 /// NaN when fewer than two bins.
-fn fit_rate_gain(bins: &[(f64, f64, f64, usize)]) -> (f64, f64) {
+pub(crate) fn fit_rate_gain(bins: &[(f64, f64, f64, usize)]) -> (f64, f64) {
     if bins.len() < 2 {
         return (f64::NAN, f64::NAN);
     }

@@ -157,3 +157,78 @@ fn star_noise_of_an_anisotropic_head_with_bias_and_outliers() {
     assert!(cosang > 0.999, "boresight off by {:.3} rad", cosang.acos());
     assert!(!est.rate_gain_significant, "no rate gain in the data, found {}", est.rate_gain_per_deg_s);
 }
+
+/// A 600 s pass whose body rate turns and changes size (up to ≈ 3 °/s; piecewise constant over each
+/// increment, so the truth is the exact product of the steps), a head of σ = (0.5, 0.5, 3)″ growing as
+/// (1 + 0.3|ω|[°/s]), and star time tags jittered by a white `tag_sigma_s`. Returns the estimate.
+fn pass_with_time_tags(tag_sigma_s: f64, seed: u64) -> astrosins_calib::star_noise::StarNoiseEstimate {
+    let (tq, as_every, n) = (1.0 / 32.0, 8, 32 * 600);
+    let arcsec = 4.848_136_811e-6;
+    let deg = core::f64::consts::PI / 180.0;
+    let arw = 0.05 * arcsec;
+    let bias = [1.0 * arcsec, -0.8 * arcsec, 0.3 * arcsec];
+    let rate = |t: f64| {
+        let tau = 2.0 * core::f64::consts::PI * t;
+        [2.0 * (tau / 60.0).sin() * deg, 1.5 * (tau / 45.0).cos() * deg, (0.3 + 1.0 * (tau / 30.0).sin()) * deg]
+    };
+    let mut rng = Rng(seed);
+    let (mut t, mut d, mut q_true) = (vec![], vec![], vec![Quat::IDENTITY]);
+    for s in 1..=n {
+        let w = rate((s as f64 - 0.5) * tq);
+        let prev = q_true[s - 1];
+        q_true.push(prev.mul(&rotvec_to_quat([w[0] * tq, w[1] * tq, w[2] * tq])));
+        t.push(s as f64 * tq);
+        d.push([0, 1, 2].map(|a| (w[a] - bias[a]) * tq + arw * tq.sqrt() * rng.normal()));
+    }
+    let (c, s) = (0.5f64.sqrt(), 0.5f64.sqrt());
+    let axes = [[c, -s, 0.0], [0.0, 0.0, 1.0], [s, c, 0.0]];
+    let sig = [0.5 * arcsec, 0.5 * arcsec, 3.0 * arcsec];
+    let (mut ts, mut qs) = (vec![], vec![]);
+    for k in 0..=n / as_every {
+        let i = k * as_every;
+        let w = rate((i as f64 - 0.5).max(0.0) * tq);
+        let grow = 1.0 + 0.3 * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt() / deg;
+        let mut nb = [0.0; 3];
+        for h in 0..3 {
+            let z = grow * sig[h] * rng.normal();
+            for a in 0..3 {
+                nb[a] += axes[h][a] * z;
+            }
+        }
+        // The tag says t_i while the sample holds the attitude of t_i + δ: the rotation ω δ on top.
+        let delta = tag_sigma_s * rng.normal();
+        let q = q_true[i].mul(&rotvec_to_quat([w[0] * delta, w[1] * delta, w[2] * delta]));
+        ts.push(i as f64 * tq);
+        qs.push(q.mul(&rotvec_to_quat(nb)));
+    }
+    let track = GyroTrack::new(&t, &d, &GyroCalibration::default()).expect("increasing gyro times");
+    estimate_star_noise(&second_differences(&track, &ts, &qs), arw * arw, 0.0, 0.0)
+}
+
+#[test]
+fn time_tag_jitter_is_learned_along_the_rate_and_kept_out_of_the_star_noise() {
+    let arcsec = 4.848_136_811e-6;
+    for (seed, tag) in [(21, 3e-3), (22, 1e-3), (23, 5e-3)] {
+        let est = pass_with_time_tags(tag, seed);
+        assert!(est.time_sigma_significant, "seed {seed}: σ_t = {tag} s not reported");
+        // σ_t² within Z of its standard error (and 10 %: the fit's approximations).
+        let err = (est.time_sigma_s.powi(2) - tag * tag).abs();
+        assert!(err < Z * est.time_var_se_s2 + 0.1 * tag * tag, "seed {seed}: σ_t {} vs {tag}", est.time_sigma_s);
+        // The head noise and its rate gain are those of the head, not inflated by the tags.
+        let per_axis = ((est.cov_rad2[0][0] + est.cov_rad2[1][1] + est.cov_rad2[2][2]) / 3.0).sqrt() / arcsec;
+        let truth = ((0.25 + 0.25 + 9.0) / 3.0f64).sqrt();
+        assert!((per_axis / truth - 1.0).abs() < 0.1, "seed {seed}: σ per axis {per_axis}″ vs {truth}″");
+        let k_tol = Z * est.rate_gain_sigma_per_deg_s;
+        assert!((est.rate_gain_per_deg_s - 0.3).abs() < k_tol, "seed {seed}: k {} ± {k_tol}", est.rate_gain_per_deg_s);
+    }
+}
+
+#[test]
+fn no_time_tag_jitter_is_reported_on_a_pass_without_one() {
+    for seed in [31, 32, 33, 34] {
+        let est = pass_with_time_tags(0.0, seed);
+        assert!(!est.time_sigma_significant, "seed {seed}: σ_t = {} s reported", est.time_sigma_s);
+        let k_tol = Z * est.rate_gain_sigma_per_deg_s;
+        assert!((est.rate_gain_per_deg_s - 0.3).abs() < k_tol, "seed {seed}: k {} ± {k_tol}", est.rate_gain_per_deg_s);
+    }
+}

@@ -128,7 +128,8 @@ fn allan_fit<'py>(
 /// Star noise of one head from its valid samples (`t_star`, `q_star` in time order) against the
 /// gyro-propagated rotation (star_noise.rs), with the gyro's share N² [rad²/s] (variance
 /// `arw2_var`) and Q² [rad²] removed. Dict: counts, cov_rad2 (3, 3), principal_var_rad2,
-/// principal_axes (columns), principal_edf, rate_bins (B, 4), rate_gain*, and the triples' t_s, s_rad
+/// principal_axes (columns), principal_edf, rate_bins (B, 4), rate_gain*, time_sigma_s (the time-tag
+/// jitter), time_var_se_s2, time_sigma_significant, and the triples' t_s, s_rad
 /// (T, 3), rate_rad_s for plots.
 #[pyfunction]
 #[pyo3(signature = (t_gyro, dtheta, t_star, q_star, *, scale_error, misalignment_rad, arw2_rad2_s, arw2_var, quant2_rad2))]
@@ -180,6 +181,9 @@ fn star_noise<'py>(
     out.set_item("rate_gain_per_deg_s", est.rate_gain_per_deg_s)?;
     out.set_item("rate_gain_sigma_per_deg_s", est.rate_gain_sigma_per_deg_s)?;
     out.set_item("rate_gain_significant", est.rate_gain_significant)?;
+    out.set_item("time_sigma_s", est.time_sigma_s)?;
+    out.set_item("time_var_se_s2", est.time_var_se_s2)?;
+    out.set_item("time_sigma_significant", est.time_sigma_significant)?;
     out.set_item("t_s", Array1::from_iter(tr.iter().map(|x| x.t_s)).into_pyarray(py))?;
     out.set_item("s_rad", from_rows(&tr.iter().map(|x| x.s_rad).collect::<Vec<_>>()).into_pyarray(py))?;
     out.set_item("rate_rad_s", Array1::from_iter(tr.iter().map(|x| x.rate_rad_s)).into_pyarray(py))?;
