@@ -250,20 +250,46 @@ def test_default_output_period_is_the_sins_tp() -> None:
         assert np.array_equal(every.q[idx], est.q)
 
 
-def test_gyro_gaps_are_refused_with_the_row() -> None:
-    from astrosins.telemetry import GyroData
+#: After a gap the attitude is re-acquired from the AS: within 3σ of the 0.33″ AS noise (norm).
+REACQUIRED_TOL_ARCSEC = 3.0 * 0.33 * 1.8
 
-    tel = constant_rate_pass(19, duration_s=10.0)
+
+@pytest.mark.parametrize("lost", [3, 48, 200_000])
+def test_gyro_gaps_are_bridged_and_the_attitude_reacquired(lost: int) -> None:
+    # Lost increments (3, 1.5 s, and a time jump of 6250 s) are bridged by holding the last one; the
+    # attitude over the gap is unknown, so the rows wait for two agreeing AS samples (flagged).
+    from astrosins import metrics
+    from astrosins.telemetry import GyroData, StarData, TruthData
+
+    tel = constant_rate_pass(19, duration_s=30.0)
+    k0 = 400
     keep = np.ones(len(tel.gyro), dtype=bool)
-    keep[100:103] = False
-    gyro = GyroData(tel.gyro.t[keep], tel.gyro.dtheta[keep])
-    with pytest.raises(bl.GyroGapError, match="gyro row 101 ") as exc:
-        bl.run_mekf(gyro, tel.star, noise=_noise(tel))
-    # 1-based like astrosins.io: row 101 is the 101st data row, the first after the gap.
-    assert exc.value.row == 101 and exc.value.t_s == pytest.approx(float(gyro.t[100]))
+    keep[k0 : k0 + min(lost, 100)] = False
+    shift = (lost - min(lost, 100)) * tel.gyro.tq_s  # the rest as a jump of the clock after the gap
+    t = np.where(np.arange(len(tel.gyro)) >= k0, tel.gyro.t + shift, tel.gyro.t)
+    gyro = GyroData(t[keep], tel.gyro.dtheta[keep])
+    star_t = np.where(tel.star.t > tel.gyro.t[k0 - 1], tel.star.t + shift, tel.star.t)
+    star = StarData.from_arrays(star_t, tel.star.q)
+    assert tel.truth is not None
+    truth = TruthData(np.where(tel.truth.t > tel.gyro.t[k0 - 1], tel.truth.t + shift, tel.truth.t), tel.truth.q, tel.truth.omega)
+    for smooth in (False, True):
+        res = bl.run_mekf_detailed(gyro, star, noise=_noise(tel), smooth=smooth, output_period_s=tel.gyro.tq_s)
+        assert res.counters["gaps"] == 1 and res.counters["gyro_filled"] == lost
+        est = res.estimate
+        assert est.quality is not None
+        after = est.t > t[k0 - 1]
+        # The rows after the gap wait for the next two AS samples (≈ 0.5 s), flagged; samples inside
+        # the gap are not used (no increments to carry them).
+        flagged = np.nonzero(~est.quality)[0]
+        assert len(flagged) and est.t[flagged[0]] > t[k0 - 1] and est.t[flagged[-1]] < gyro.t[k0] + 1.0
+        gap_stars = (star.t > t[k0 - 1]) & (star.t < gyro.t[k0] - gyro.tq_s)
+        assert np.all(res.outcome[gap_stars] == "unused")
+        err = np.linalg.norm(metrics.errors(est, truth).attitude_arcsec, axis=1)
+        assert np.all(err[est.quality & after] < REACQUIRED_TOL_ARCSEC), err[est.quality & after].max()
+        assert res.counters["restarted"] >= 1
 
 
-def test_cli_names_the_gyro_file_of_a_gap(tmp_path: Path) -> None:
+def test_cli_writes_the_flagged_rows_of_a_gap(tmp_path: Path) -> None:
     from astrosins.telemetry import GyroData
 
     tel = constant_rate_pass(19, duration_s=10.0)
@@ -273,5 +299,6 @@ def test_cli_names_the_gyro_file_of_a_gap(tmp_path: Path) -> None:
     io.write_gyro(g, GyroData(tel.gyro.t[keep], tel.gyro.dtheta[keep]))
     io.write_star(s, tel.star)
     r = CliRunner().invoke(app, ["estimate", "--gyro", str(g), "--star", str(s), "--out", str(out), "--method", "mekf"])
-    assert r.exit_code == 2
-    assert f"{g}: gyro row 101 " in r.output
+    assert r.exit_code == 0, r.output
+    est = io.read_estimate(out)
+    assert est.quality is not None and 0 < np.count_nonzero(~est.quality) < 10

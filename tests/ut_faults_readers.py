@@ -259,7 +259,7 @@ def _star(n: int = 60) -> StarData:
     return StarData.from_arrays(np.arange(n) * 0.25, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
 
 
-@pytest.mark.parametrize(("command", "extra"), [("calibrate", []), ("estimate", ["--method", "mekf"])])
+@pytest.mark.parametrize(("command", "extra"), [("calibrate", [])])
 def test_gyro_gap_row_is_one_based_in_every_command(
     tmp_path: Path, command: str, extra: list[str], fault_row: FaultRow
 ) -> None:

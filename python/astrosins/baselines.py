@@ -37,23 +37,8 @@ CHI2_3DOF_999: float = float(_native.CHI2_3DOF_999)
 CORE_DEFAULTS: dict[str, Any] = dict(_native.mekf_defaults())
 #: A head's default noise: the combined AS noise of the paper's scenario, on every axis.
 DEFAULT_HEAD_NOISE_ARCSEC = from_si(SensorNoise.paper_default().star_noise_rad, ARCSEC_PER_RAD)
-#: Consecutive gyro rows more than this many Tq apart are a gap (lost increments): refused.
-GYRO_GAP_FACTOR = 1.5
 #: Estimate rows fall on multiples of Tp of the gyro clock: a row is kept when within this of k·Tp.
 TP_MATCH_TOL_S = 1e-6
-
-
-class GyroGapError(ValueError):
-    """Consecutive gyro rows more than :data:`GYRO_GAP_FACTOR` Tq apart (lost increments). ``row`` is
-    1-based like :mod:`astrosins.io` (row 1 = the first data row); the message has no file name, so a
-    caller that knows the file prefixes it (``f"{path}: {exc}"``)."""
-
-    def __init__(self, row: int, t_s: float, t_prev_s: float, tq_s: float) -> None:
-        self.row, self.t_s, self.t_prev_s, self.tq_s = row, t_s, t_prev_s, tq_s
-        super().__init__(
-            f"gyro row {row} (t = {t_s:.6f} s) follows t = {t_prev_s:.6f} s: a gap in the increments "
-            f"(Tq = {tq_s:.6f} s); the MEKF integrates every increment and cannot bridge missing ones"
-        )
 
 
 _OUTCOMES = {
@@ -307,10 +292,6 @@ def run_mekf_detailed(
     if len(gyro) < 2:
         raise ValueError("the MEKF needs at least two gyro samples (Tq is their spacing)")
     tq = gyro.tq_s
-    gaps = np.nonzero(np.diff(gyro.t) > GYRO_GAP_FACTOR * tq)[0]
-    if len(gaps):
-        k = int(gaps[0]) + 1  # 0-based index of the sample after the gap
-        raise GyroGapError(k + 1, float(gyro.t[k]), float(gyro.t[k - 1]), tq)
     dtheta = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
     if dtheta.ndim != 2 or dtheta.shape[1] != 3:
         raise ValueError(f"gyro dtheta: expected shape (N, 3), got {dtheta.shape}")

@@ -224,13 +224,8 @@ def estimate(
             from astrosins.calibrate import read_calibration_json
 
             cal = read_calibration_json(calibration)
-        from astrosins.baselines import GyroGapError
-
         info: dict[str, object] = {}
-        try:
-            result = est_mod.run(method, g, s, config=conf, calibration=cal, initial_quaternion=q0, info=info)
-        except GyroGapError as exc:
-            raise ValueError(f"{gyro}: {exc}") from None
+        result = est_mod.run(method, g, s, config=conf, calibration=cal, initial_quaternion=q0, info=info)
         epoch = _telemetry_epoch(gyro)
         if epoch:  # absolute time of t = 0 (meta.json of astrosins simulate), carried into the file's header
             from dataclasses import replace

@@ -3,7 +3,9 @@
 //!
 //! [`run_mekf`] merges a gyro stream and an AS stream on one clock and drives the core
 //! [`Mekf`]: every increment is propagated, then every AS sample whose time tag is ≤ the gyro time
-//! (within [`TIME_TOL_S`]) updates. An AS sample tagged between two gyro times (not on the gyro
+//! (within [`TIME_TOL_S`]) updates. Lost increments (two time tags more than [`GAP_FACTOR`] Tq
+//! apart) are bridged ([`Mekf::bridge_gap`]: the attitude re-acquired from the AS samples after the
+//! gap, rows flagged until then; samples inside the gap are left unused). An AS sample tagged between two gyro times (not on the gyro
 //! clock) is carried to the next gyro time with the current rate estimate, `Λ_m ← Λ_m ∘ Λ(ω̂ Δt)`
 //! (first order in Δt ≤ Tq; `astrosins.estimate.run` first retimes such samples onto the gyro clock
 //! with the increments themselves, `astrosins_core::retime`, so this carry is only the fallback).
@@ -28,6 +30,9 @@ use astrosins_core::math::{mat6, Mat6};
 
 /// Two time tags closer than this are the same instant (float rounding of k·Tq is ≪ 1 µs).
 pub const TIME_TOL_S: f64 = 1e-6;
+/// Consecutive gyro time tags more than this many Tq apart are a gap (lost increments), bridged by
+/// [`Mekf::bridge_gap`].
+pub const GAP_FACTOR: f64 = 1.5;
 
 /// One AS sample: time tag, quaternion (B relative to I), body-axes noise covariance [rad²],
 /// and whether it is usable (`valid` column).
@@ -128,6 +133,17 @@ struct Step {
     restart: bool,
     /// [`Mekf::quality`] after the updates at this step.
     quality: bool,
+    /// Steps before this one whose increments the screen now finds saturated too
+    /// ([`Mekf::saturated_before`]): their rows are flagged.
+    flag_back: usize,
+}
+
+/// Flags the last `n` rows of `quality` (a saturation recognised late, [`Step::flag_back`]).
+fn flag_back(quality: &mut [bool], n: usize) {
+    let from = quality.len().saturating_sub(n);
+    for q in quality.iter_mut().skip(from) {
+        *q = false;
+    }
 }
 
 fn check_times(t_gyro: &[f64], star: &[StarSample]) -> Result<(), RunError> {
@@ -184,6 +200,16 @@ fn forward(
     }
     for k in 0..n {
         let t = t_gyro[k];
+        if k > 0 && t - t_gyro[k - 1] > GAP_FACTOR * cfg.tq_s {
+            // Lost increments: bridged, the attitude re-acquired from the AS (Mekf::bridge_gap).
+            let missing = ((t - t_gyro[k - 1]) / cfg.tq_s).round() - 1.0;
+            f.bridge_gap(if missing >= 1.0 { missing.min(u64::MAX as f64) as u64 } else { 1 });
+            // AS samples inside the gap cannot be carried to a gyro time (no increments there):
+            // left unused, the attitude is re-acquired from the samples after it.
+            while j < star.len() && star[j].t < t - cfg.tq_s - TIME_TOL_S {
+                j += 1;
+            }
+        }
         let status = f.propagate(dtheta_g_rad[k]);
         let prior = f.state();
         let phi = if status == astrosins_core::correct::mekf::PropagateStatus::Propagated {
@@ -212,6 +238,7 @@ fn forward(
                     phi,
                     restart,
                     quality: f.quality(),
+                    flag_back: f.saturated_before() as usize,
                 },
             );
         }
@@ -229,6 +256,7 @@ pub fn run_mekf(
 ) -> Result<MekfRun, RunError> {
     let mut est = Estimates::default();
     let (results, counters) = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| {
+        flag_back(&mut est.quality, s.flag_back);
         est.push(s.t, s.q_post, s.omega, s.b_post, &s.p_post, s.quality);
     })?;
     if est.t.is_empty() && !t_gyro.is_empty() {
@@ -246,7 +274,12 @@ pub fn smooth(
     q0: Option<Quat>,
 ) -> Result<MekfRun, RunError> {
     let mut steps: Vec<Step> = Vec::with_capacity(t_gyro.len());
-    let (results, counters) = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| steps.push(s))?;
+    let mut quality = Vec::with_capacity(t_gyro.len());
+    let (results, counters) = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| {
+        flag_back(&mut quality, s.flag_back);
+        quality.push(s.quality);
+        steps.push(s);
+    })?;
     let Some(last) = steps.last() else {
         return Err(RunError::NoAttitude);
     };
@@ -278,7 +311,7 @@ pub fn smooth(
         let omega = vec3::add(vec3::sub(s.omega, s.b_post), bs[k]);
         // A row the forward filter could not vouch for stays flagged: the backward pass does not
         // cross the re-acquisition that ends such a stretch, so nothing repairs it.
-        est.push(s.t, qs[k], omega, bs[k], &ps[k], s.quality);
+        est.push(s.t, qs[k], omega, bs[k], &ps[k], quality[k]);
     }
     Ok(MekfRun { estimates: est, star: results, counters })
 }

@@ -14,8 +14,14 @@
 //!
 //! **Saturation** (a rate beyond the gyro's range): the gyro outputs its limit, so the increments of
 //! that axis are flat-topped. Detected when an increment reaches the configured rate limit (×0.999), or
-//! when [`FLAT_RUN`] consecutive increments of an axis are identical to roundoff while the rate on that
-//! axis exceeds [`FLAT_MIN_RATE_RAD_S`] (noise makes real increments differ in their last digits).
+//! when a run of consecutive increments of an axis are identical to roundoff while the rate on that
+//! axis exceeds [`FLAT_MIN_RATE_RAD_S`]. Noise makes real increments differ — unless the output is
+//! quantized coarsely against its noise (0.005″ steps under 0.006″ of noise repeat an increment one
+//! time in four): the run must be long enough that noise alone makes it with probability below
+//! [`FLAT_FALSE_PROB`], from the fraction p of equal neighbours (on any axis, at any rate) seen outside
+//! flat runs so far (Laplace's estimate): n − 1 ≥ ln(FLAT_FALSE_PROB)/ln p, at least [`FLAT_RUN`], at
+//! most [`FLAT_RUN_MAX`] (5 after 10 s of unquantized increments, 16 under the quantization above). A screen whose increment noise is configured zero (a noise-free gyro model,
+//! whose increments repeat) detects flat tops only at the rate limit.
 //! The estimator cannot carry the attitude through a saturation: the caller flags its outputs and
 //! re-acquires the attitude from the star tracker.
 
@@ -24,8 +30,12 @@ use crate::ring::Ring;
 
 /// Increments in the median window (the current one and the six before it).
 pub const SPIKE_WINDOW: usize = 7;
-/// Consecutive identical increments on an axis that count as a flat top.
+/// Consecutive identical increments on an axis that count as a flat top, at least.
 pub const FLAT_RUN: u32 = 4;
+/// … and at most (≈ 0.5 s at 64 Hz), whatever the quantization.
+pub const FLAT_RUN_MAX: u32 = 32;
+/// Probability that noise alone makes a flat run as long as the one required.
+pub const FLAT_FALSE_PROB: f64 = 1e-9;
 /// A flat top only counts above this rate on its axis [rad/s] (1 °/s): a resting, noise-free gyro
 /// repeats its increments too.
 pub const FLAT_MIN_RATE_RAD_S: f64 = core::f64::consts::PI / 180.0;
@@ -47,6 +57,10 @@ pub struct Screened {
     pub spike: bool,
     /// The gyro is saturated at this increment.
     pub saturated: bool,
+    /// How many increments before this one the saturation began, as far as the screen can tell now:
+    /// a flat top is recognised only once its run is long enough, so the first increments of the
+    /// run were saturated too (0 otherwise). A caller that can still flag those estimates does.
+    pub saturated_before: u32,
 }
 
 /// The screen's configuration.
@@ -69,6 +83,10 @@ pub struct Screen {
     recent: Ring<Vec3, SPIKE_WINDOW>,
     flat: [u32; 3],
     last: Vec3,
+    /// Pairs of neighbouring increments above the flat-top rate outside flat runs, and how many of
+    /// them were equal (the noise's repeat rate, module docs).
+    pairs: u64,
+    equal_pairs: u64,
 }
 
 fn median_of(v: &mut [f64]) -> f64 {
@@ -85,7 +103,7 @@ impl Screen {
     /// A screen with configuration `cfg`.
     #[must_use]
     pub fn new(cfg: ScreenConfig) -> Self {
-        Self { cfg, recent: Ring::new(), flat: [0; 3], last: [f64::NAN; 3] }
+        Self { cfg, recent: Ring::new(), flat: [0; 3], last: [f64::NAN; 3], pairs: 0, equal_pairs: 0 }
     }
 
     /// Forgets the history (after a gap).
@@ -97,10 +115,10 @@ impl Screen {
 
     /// Screens a finite increment (body or gyro axes, as long as the caller is consistent).
     pub fn check(&mut self, x: Vec3) -> Screened {
-        let saturated = self.saturation(x);
+        let (saturated, saturated_before) = self.saturation(x);
         let (increment, spike) = if self.is_spike(x) { (self.predicted(), true) } else { (x, false) };
         self.recent.slide(increment);
-        Screened { increment, spike, saturated }
+        Screened { increment, spike, saturated, saturated_before }
     }
 
     /// The next increment on the least-squares line through the window's increments (oldest first).
@@ -153,22 +171,49 @@ impl Screen {
         spike
     }
 
-    fn saturation(&mut self, x: Vec3) -> bool {
-        let c = &self.cfg;
+    /// The flat run that counts as a saturation (module docs).
+    fn flat_run_needed(&self) -> u32 {
+        let p = (self.equal_pairs as f64 + 1.0) / (self.pairs as f64 + 2.0);
+        let n = 1.0 + libm::ceil(libm::log(FLAT_FALSE_PROB) / libm::log(p));
+        if n.is_finite() {
+            (n as u32).clamp(FLAT_RUN, FLAT_RUN_MAX)
+        } else {
+            FLAT_RUN_MAX
+        }
+    }
+
+    /// (saturated, increments before this one that were saturated too).
+    fn saturation(&mut self, x: Vec3) -> (bool, u32) {
+        let c = self.cfg;
+        let needed = self.flat_run_needed();
+        let flat_tops = c.increment_sigma_rad > 0.0;
         let mut sat = false;
+        let mut before = 0;
+        let (mut pairs, mut equal) = (0, 0);
         for ((xi, last), run) in x.iter().zip(self.last.iter()).zip(self.flat.iter_mut()) {
             let rate = xi.abs() / c.tq_s;
             if c.rate_limit_rad_s.is_finite() && rate >= 0.999 * c.rate_limit_rad_s {
                 sat = true;
             }
             let same = (xi - last).abs() <= 1e-12 * xi.abs();
-            *run = if same && rate >= FLAT_MIN_RATE_RAD_S { *run + 1 } else { 0 };
-            if *run + 1 >= FLAT_RUN {
+            let fast = rate >= FLAT_MIN_RATE_RAD_S && last.is_finite();
+            // The repeat rate of the noise, at any rate (quantization against noise), outside runs.
+            if last.is_finite() && *run + 1 < FLAT_RUN {
+                pairs += 1;
+                equal += u64::from(same);
+            }
+            *run = if same && fast { *run + 1 } else { 0 };
+            if flat_tops && *run + 1 >= needed {
                 sat = true;
+                if *run + 1 == needed {
+                    before = before.max(*run);
+                }
             }
         }
+        self.pairs = self.pairs.saturating_add(pairs);
+        self.equal_pairs = self.equal_pairs.saturating_add(equal);
         self.last = x;
-        sat
+        (sat, before)
     }
 }
 

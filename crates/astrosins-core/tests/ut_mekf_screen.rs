@@ -20,9 +20,6 @@ const REACQUIRED_TOL_ARCSEC: f64 = 3.0 * 0.33 * 1.8;
 /// A spike replaced by the line through its predecessors differs from the true increment by about
 /// the increment noise (0.013″), three of them by < 0.05″ of attitude.
 const SPIKE_COST_TOL_ARCSEC: f64 = 0.05;
-/// Rows of the first three flat-topped increments of a stretch, before the flat top is one: the
-/// deficit ½·ω̇·(3Tq)² of the clipped axis at ω̇ = 0.75 °/s² is ≈ 12″; 20″ leaves room for noise.
-const FLAT_LAG_TOL_ARCSEC: f64 = 20.0;
 
 fn cfg() -> MekfConfig {
     MekfConfig {
@@ -56,12 +53,15 @@ struct Run {
     outcomes: Vec<(usize, UpdateOutcome)>,
     bias: Vec<Vec3>,
     filter: Mekf,
+    /// Steps flagged after the fact ([`Mekf::saturated_before`]).
+    late_flags: usize,
 }
 
 fn run(cfg: &MekfConfig, p: &Pass, dtheta: &[Vec3]) -> Run {
     let mut f = Mekf::new(cfg).expect("cfg");
     let mut stars = p.star.iter().peekable();
-    let mut out = Run { err_arcsec: vec![], quality: vec![], outcomes: vec![], bias: vec![], filter: f.clone() };
+    let mut out =
+        Run { err_arcsec: vec![], quality: vec![], outcomes: vec![], bias: vec![], filter: f.clone(), late_flags: 0 };
     while let Some((0, q)) = stars.peek().copied() {
         out.outcomes.push((0, f.update_default(q).outcome));
         stars.next();
@@ -76,6 +76,11 @@ fn run(cfg: &MekfConfig, p: &Pass, dtheta: &[Vec3]) -> Run {
             stars.next();
         }
         out.err_arcsec.push(vec3::norm(attitude_error(&p.q_true[k], &f.state().q_bi)) * ARCSEC_PER_RAD);
+        // A flat top recognised late flags the steps it began in too (as the whole-pass runner does).
+        let back = f.saturated_before() as usize;
+        let from = out.quality.len().saturating_sub(back);
+        out.quality[from..].iter_mut().for_each(|q| *q = false);
+        out.late_flags += back;
         out.quality.push(f.quality());
         out.bias.push(f.state().bias_rad_s);
     }
@@ -172,21 +177,14 @@ fn saturation_is_flagged_and_reacquired(limit_known: bool) {
         let c = MekfConfig { gyro_rate_limit_rad_s: if limit_known { limit } else { f64::INFINITY }, ..cfg() };
         let r = run(&c, &p, &d);
         let counted = r.filter.counters().gyro_saturated as usize;
-        // Flat tops are recognised after FLAT_RUN − 1 = 3 identical increments, per stretch (2 here).
-        let missed = if limit_known { 0 } else { 2 * 3 };
-        assert!(counted + missed >= n_hit && counted <= n_hit + 2, "seed {seed}: {counted} of {n_hit}");
-        // Every row the filter vouches for is right; every saturated increment's row is flagged —
-        // except, without the limit, the first FLAT_RUN − 1 = 3 of a stretch (a flat top is not yet
-        // one): their rows carry the deficit ∫(ω_x − limit)dt of ≈ 0.1 s, up to ≈ 10″ here.
-        for k in 0..d.len() {
-            let detectable = limit_known || (k >= 3 && hit[k - 3]);
-            let tol = if hit[k] && !detectable { FLAT_LAG_TOL_ARCSEC } else { 5.0 };
-            if r.quality[k] {
-                assert!(r.err_arcsec[k] < tol, "seed {seed}, step {k}: {}″ with quality 1", r.err_arcsec[k]);
-            }
-            if hit[k] && detectable {
-                assert!(!r.quality[k], "seed {seed}, step {k}: a saturated increment's row is flagged");
-            }
+        // A flat top is recognised once its run is long enough (≥ 4 identical increments); the
+        // increments before are reported after the fact (`saturated_before`), and flagged.
+        assert!(counted + r.late_flags >= n_hit && counted <= n_hit + 2, "seed {seed}: {counted} of {n_hit}");
+        assert!(limit_known || r.late_flags > 0, "seed {seed}: no flat top reported after the fact");
+        // Every row the filter vouches for is right, and every saturated increment's row is flagged.
+        for (k, ((q, e), h)) in r.quality.iter().zip(&r.err_arcsec).zip(&hit).enumerate() {
+            assert!(!q || *e < 5.0, "seed {seed}, step {k}: {e}″ with quality 1");
+            assert!(!h || !q, "seed {seed}, step {k}: a saturated increment's row is flagged");
         }
         // Unflagged, the clipped increments cost degrees.
         let worst = r.err_arcsec.iter().fold(0.0, |m: f64, x| m.max(*x));

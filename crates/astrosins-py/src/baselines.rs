@@ -181,6 +181,8 @@ fn counters_dict<'py>(py: Python<'py>, c: &MekfCounters) -> PyResult<Bound<'py, 
     d.set_item("gyro_spikes", c.gyro_spikes)?;
     d.set_item("gyro_saturated", c.gyro_saturated)?;
     d.set_item("bad_increments", c.bad_increments)?;
+    d.set_item("gaps", c.gaps)?;
+    d.set_item("gyro_filled", c.gyro_filled)?;
     Ok(d)
 }
 

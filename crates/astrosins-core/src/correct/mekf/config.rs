@@ -221,6 +221,9 @@ pub struct MekfCounters {
     pub gyro_saturated: u64,
     /// Non-finite or unphysical increments replaced by the previous one.
     pub bad_increments: u64,
+    /// Gaps in the gyro stream bridged ([`super::Mekf::bridge_gap`]) and the increments they lost.
+    pub gaps: u64,
+    pub gyro_filled: u64,
 }
 
 impl MekfCounters {

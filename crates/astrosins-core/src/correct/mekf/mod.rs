@@ -68,6 +68,11 @@
 //! keeping b̂. Until then [`Mekf::quality`] is false: the estimates cannot be vouched for. A non-finite
 //! or unphysical increment is replaced by the previous one (rate hold) and counted.
 //!
+//! **Gaps.** Lost increments ([`Mekf::bridge_gap`], called by the whole-pass runner when two gyro
+//! time tags are more than 1.5 Tq apart) are bridged by holding the last increment; the attitude over
+//! the gap is then not known, so it is re-acquired like after a saturation (rows flagged until two
+//! agreeing AS samples restart it, the bias kept).
+//!
 //! **Rate-dependent noise.** With `star_rate_noise_gain_per_deg_s` = k > 0 the AS noise is modelled as
 //! σ(ω) = σ·(1 + k·|ω̂|[°/s]) (the simulator's head model, docs/scenario.md), i.e. every R is scaled by
 //! (1 + k·|ω̂|/(1 °/s))² before use; k = 0 (default) leaves R as given. With a time-tag error of 1σ
@@ -91,6 +96,10 @@ pub use config::{
     MekfConfig, MekfConfigError, MekfCounters, PropagateStatus, UpdateOutcome, CHI2_3DOF_99, CHI2_3DOF_999,
     MAX_INCREMENT_RAD, UNIT_NORM_TOL,
 };
+
+/// Lost increments held at most in [`Mekf::bridge_gap`] (2 s at 32 Hz): beyond, the attitude is
+/// held and the covariance grows statically — it is re-acquired from the AS either way.
+pub const MAX_GAP_FILL: u64 = 64;
 
 /// Increments of the causal strapdown window (`Algorithm::Causal.window()`).
 const STRAPDOWN_WINDOW: usize = 6;
@@ -150,6 +159,8 @@ pub struct Mekf {
     reacquire_pending: bool,
     /// Inertial-frame error ε of the last candidate sample while armed (module docs).
     candidate: Option<Vec3>,
+    /// Increments before the last one that the screen found saturated too (a flat top recognised late).
+    saturated_before: u32,
 }
 
 /// `C_h diag(σ_x², σ_y², σ_z²) C_hᵀ`: the body-axes noise of a head with mounting quaternion `q_bh`
@@ -199,6 +210,7 @@ impl Mekf {
             after_rate_gate: false,
             reacquire_pending: false,
             candidate: None,
+            saturated_before: 0,
         })
     }
 
@@ -226,6 +238,14 @@ impl Mekf {
     #[must_use]
     pub fn quality(&self) -> bool {
         !self.reacquire_pending
+    }
+
+    /// After the last [`Mekf::propagate`]: how many increments before it were saturated too, as the
+    /// screen recognises a flat top only once its run is long enough ([`crate::screen`]). The
+    /// estimates of those steps could not be vouched for either; a caller that keeps them flags them.
+    #[must_use]
+    pub fn saturated_before(&self) -> u32 {
+        self.saturated_before
     }
 
     /// Starts (or restarts) from a given attitude with the configured initial covariance and b̂₀.
@@ -266,11 +286,13 @@ impl Mekf {
     /// The increment to use for `dtheta_g_rad`: screened (spikes replaced, saturation noted), or the
     /// previous one when it is not finite or not physical. Counts what it found.
     fn screened(&mut self, dtheta_g_rad: Vec3) -> (Vec3, bool) {
+        self.saturated_before = 0;
         if !(vec3::is_finite(dtheta_g_rad) && vec3::norm(dtheta_g_rad) <= MAX_INCREMENT_RAD) {
             self.counters.bad_increments = self.counters.bad_increments.saturating_add(1);
             return (self.last_raw, false);
         }
         let s = self.screen.check(dtheta_g_rad);
+        self.saturated_before = s.saturated_before;
         if s.spike {
             self.counters.gyro_spikes = self.counters.gyro_spikes.saturating_add(1);
         }
@@ -288,6 +310,41 @@ impl Mekf {
     /// output of eq. (1) over (t − Tq, t]).
     pub fn propagate(&mut self, dtheta_g_rad: Vec3) -> PropagateStatus {
         let (raw, valid) = self.screened(dtheta_g_rad);
+        let status = self.advance(raw);
+        if valid {
+            status
+        } else {
+            PropagateStatus::InvalidIncrement
+        }
+    }
+
+    /// Bridges `missing` lost increments (a gap in the gyro stream, module docs): the last increment
+    /// is held for up to [`MAX_GAP_FILL`] of them (the covariance grows statically over the rest),
+    /// and since the increments over the gap are unknown, the attitude waits for its re-acquisition
+    /// from the AS ([`Mekf::quality`] false until then; no bias is learnt from the gap).
+    pub fn bridge_gap(&mut self, missing: u64) {
+        if missing == 0 {
+            return;
+        }
+        let fill = missing.min(MAX_GAP_FILL);
+        for _ in 0..fill {
+            let _ = self.advance(self.last_raw);
+        }
+        let rest = (missing - fill) as f64 * self.cfg.tq_s;
+        if rest > 0.0 && self.initialized {
+            self.p.propagate_static(&self.process, rest);
+        }
+        self.screen.restart();
+        self.counters.gyro_filled = self.counters.gyro_filled.saturating_add(missing);
+        self.counters.gaps = self.counters.gaps.saturating_add(1);
+        if self.initialized {
+            self.reacquire_pending = true;
+            self.candidate = None;
+        }
+    }
+
+    /// One step with the screened gyro-axes increment `raw`.
+    fn advance(&mut self, raw: Vec3) -> PropagateStatus {
         let tq = self.cfg.tq_s;
         // Calibrated body-axes increment plus the bias: a = S^Δᵀ i/(1 − m) + b̂ Tq.
         let i = self.corrector.apply(raw);
@@ -298,7 +355,7 @@ impl Mekf {
             self.omega = vec3::scale(a, 1.0 / tq);
             self.a_prev = a;
             self.have_prev = true;
-            return if valid { PropagateStatus::NotInitialized } else { PropagateStatus::InvalidIncrement };
+            return PropagateStatus::NotInitialized;
         }
         let phi = if self.cfg.coning_correction { self.strapdown_rotation(a) } else { a };
         let dq = Quat::from_rotvec(phi);
@@ -317,11 +374,7 @@ impl Mekf {
         // Φ = [[A, B], [0, I]], A = C(ΔΛ)ᵀ = exp(−[ω̂×]Tq), B = Φ12 (module docs).
         self.phi_last = Transition::rotating(&dq, w_mean, tq);
         self.p.propagate(&self.phi_last, &self.process, tq);
-        if valid {
-            PropagateStatus::Propagated
-        } else {
-            PropagateStatus::InvalidIncrement
-        }
+        PropagateStatus::Propagated
     }
 
     /// The rotation vector of the step that ends with the bias-corrected increment `a`: the causal
