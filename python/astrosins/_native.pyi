@@ -203,3 +203,14 @@ def star_noise(
     arw2_var: float,
     quant2_rad2: float,
 ) -> dict[str, Any]: ...
+def star_time_offset(
+    t_gyro: NDArray[np.float64],
+    dtheta: NDArray[np.float64],
+    t_star: NDArray[np.float64],
+    q_star: NDArray[np.float64],
+    *,
+    scale_error: float,
+    misalignment_rad: Sequence[float],
+    tq_s: float,
+    star_sigma_rad: float,
+) -> dict[str, Any] | None: ...

@@ -288,6 +288,7 @@ def run_mekf_detailed(
     config = config or MekfConfig()
     config.validate()
     noise = noise or SensorNoise.paper_default()
+    star = star.shifted(float(noise.star_time_offset_s))  # a constant tag offset (SensorNoise)
     cal = calibration or Calibration()
     if len(gyro) < 2:
         raise ValueError("the MEKF needs at least two gyro samples (Tq is their spacing)")

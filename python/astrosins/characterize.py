@@ -111,7 +111,9 @@ class HeadCharacterization:
     ``q_bh`` the principal frame as a mounting quaternion (z = the noisiest axis), rate bins
     (|ω| [rad/s], σ [rad], se [rad], count), the rate gain k [1/(°/s)] with its significance, and the
     time-tag jitter σ_t [s] with the standard error of σ_t² [s²] and whether it is reported (the
-    star residuals along the body rate grow as |ω|·σ_t; ``star_noise.rs``)."""
+    star residuals along the body rate grow as |ω|·σ_t; ``star_time.rs``), and a constant offset of
+    the tags from the gyro clock [s] (add it to the tags) with its 1σ and whether it is reported
+    (``star_offset.rs``)."""
 
     head: int
     n_samples: int
@@ -130,6 +132,9 @@ class HeadCharacterization:
     time_sigma_s: float = 0.0
     time_var_se_s2: float = math.inf
     time_sigma_significant: bool = False
+    time_offset_s: float = 0.0
+    time_offset_sigma_s: float = math.inf
+    time_offset_significant: bool = False
 
     @property
     def sigma_per_axis_rad(self) -> float:
@@ -297,6 +302,18 @@ def characterize_star(
             ]
         )
         axes = np.asarray(r["principal_axes"])
+        sigma_axis = math.sqrt(max(float(np.trace(np.asarray(r["cov_rad2"]))), 0.0) / 3.0)
+        off = _native.star_time_offset(
+            np.ascontiguousarray(gyro.t, dtype=np.float64),
+            np.ascontiguousarray(gyro.dtheta, dtype=np.float64),
+            np.ascontiguousarray(t[order]),
+            np.ascontiguousarray(np.asarray(star.q, dtype=np.float64)[rows][order]),
+            scale_error=cal.scale_error,
+            misalignment_rad=[float(x) for x in cal.misalignment_rad],
+            tq_s=float(gyro.tq_s),
+            star_sigma_rad=sigma_axis,
+        )
+        offset = (0.0, math.inf, False) if off is None else (off["offset_s"], off["offset_sigma_s"], off["significant"])
         out.append(
             HeadCharacterization(
                 h,
@@ -316,6 +333,9 @@ def characterize_star(
                 float(r["time_sigma_s"]),
                 float(r["time_var_se_s2"]),
                 bool(r["time_sigma_significant"]),
+                float(offset[0]),
+                float(offset[1]),
+                bool(offset[2]),
             )
         )
     return tuple(out)
@@ -352,6 +372,7 @@ def characterize(
     star_noise = default.star_noise_rad
     gain = 0.0
     tag = 0.0
+    offset = 0.0
     if star is None:
         warnings.append("star: no star file: the default star-tracker noise is used")
     elif g is not None:
@@ -372,6 +393,16 @@ def characterize(
             star_noise = math.sqrt(float(np.mean([h.sigma_per_axis_rad**2 for h in heads])))
             gains = [h.rate_gain_per_deg_s for h in heads if h.rate_gain_significant]
             gain = float(np.mean(gains)) if gains else 0.0
+            shifted = [h for h in heads if h.time_offset_significant]
+            if shifted:
+                w = np.array([1.0 / h.time_offset_sigma_s**2 for h in shifted])
+                offset = float(np.sum(w * np.array([h.time_offset_s for h in shifted])) / np.sum(w))
+                warnings.append(
+                    f"star: the time tags are offset from the gyro clock by {offset * 1e3:+.3g} ms (a sample tagged t "
+                    f"holds the attitude of t {'+' if offset >= 0 else '−'} {abs(offset) * 1e3:.3g} ms; from the star "
+                    "residuals where the body rate changes): the estimators add it to the tags — check the "
+                    "tracker's time stamping"
+                )
             jitter = [h for h in heads if h.time_sigma_significant]
             if jitter:
                 tag = float(np.mean([h.time_sigma_s for h in jitter]))
@@ -389,6 +420,7 @@ def characterize(
         star_heads=per_head,  # type: ignore[arg-type]
         star_rate_noise_gain_per_deg_s=gain,
         star_time_sigma_s=tag,
+        star_time_offset_s=offset,
     )
     for w in warnings:
         log.warning("%s", w)

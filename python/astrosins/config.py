@@ -9,6 +9,7 @@ Layout (every table optional)::
     star_noise_arcsec = 0.33        # AS noise, 1σ per axis ["]
     star_rate_noise_gain_per_deg_s = 0.0   # k of σ(ω) = σ(1 + k|ω|[°/s]) (the MEKF's; 0 = off)
     star_time_sigma_s = 0.0         # 1σ jitter of the AS time tags [s]: adds (σ_t ω)(σ_t ω)ᵀ (0 = none)
+    star_time_offset_s = 0.0        # constant AS time-tag offset [s]: added to the tags (0 = none)
     [sensors.heads.0]               # per-head AS noise for the MEKF, the [mekf.heads.N] layout:
     q_bh = [1.0, 0.0, 0.0, 0.0]     #  mounting quaternion (head z = boresight)
     noise_arcsec = [0.5, 0.5, 4.0]  #  1σ about the head x, y, z axes ["]
@@ -48,8 +49,14 @@ SENSOR_KEYS = (
     "star_noise_arcsec",
     "star_rate_noise_gain_per_deg_s",
     "star_time_sigma_s",
+    "star_time_offset_s",
     "heads",
 )
+
+
+#: A time-tag offset beyond this is a wrong clock or a wrong unit, not a tracker's latency (which is
+#: milliseconds to a few hundred): refused.
+MAX_TIME_OFFSET_S = 1.0
 
 
 class ConfigError(ValueError):
@@ -100,6 +107,14 @@ def noise_from_table(table: dict[str, Any], where: str = "config") -> SensorNois
     if "star_rate_noise_gain_per_deg_s" in table:
         gain = _positive(where, "star_rate_noise_gain_per_deg_s", table["star_rate_noise_gain_per_deg_s"])
     tag = _positive(where, "star_time_sigma_s", table["star_time_sigma_s"]) if "star_time_sigma_s" in table else 0.0
+    offset = 0.0
+    if "star_time_offset_s" in table:
+        v = table["star_time_offset_s"]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or abs(v) > MAX_TIME_OFFSET_S:
+            raise ConfigError(
+                f"{where}: [sensors] star_time_offset_s = {v!r} must be a finite number of seconds, |x| ≤ {MAX_TIME_OFFSET_S:g}"
+            )
+        offset = float(v)
     heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()
     if "heads" in table:
         from astrosins.baselines import MekfConfig
@@ -109,7 +124,7 @@ def noise_from_table(table: dict[str, Any], where: str = "config") -> SensorNois
         except ValueError as exc:
             raise ConfigError(f"{where}: {exc}") from None
         heads = tuple((i, h.q_bh, h.noise_arcsec) for i, h in sorted(parsed.items()))
-    return SensorNoise(arw, rrw, star, heads, gain, tag)
+    return SensorNoise(arw, rrw, star, heads, gain, tag, offset)
 
 
 def load_config(path: str | Path | None) -> EstimatorConfig:

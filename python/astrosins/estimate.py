@@ -140,6 +140,11 @@ def run(
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
     gyro, star, initial_quaternion = checked_inputs(gyro, star, initial_quaternion)
+    if star is not None and config.noise.star_time_offset_s:
+        # A constant tag offset (learned by astrosins characterize): the tags corrected once, here,
+        # before any retiming; the estimators then see no offset left.
+        star = star.shifted(float(config.noise.star_time_offset_s))
+        config = replace(config, noise=replace(config.noise, star_time_offset_s=0.0))
     n_retimed = 0
     # The SINS uses every AS sample where it falls (carried to the next gyro node with its own
     # integration); the MEKF and smoother update at gyro samples, so theirs are retimed first.

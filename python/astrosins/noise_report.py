@@ -53,6 +53,7 @@ def to_toml(ch: Characterization, sources: str = "") -> str:
         "star_noise_arcsec": _g(n.star_noise_rad / RAD_PER_ARCSEC),
         "star_rate_noise_gain_per_deg_s": _g(n.star_rate_noise_gain_per_deg_s),
         "star_time_sigma_s": _g(n.star_time_sigma_s),
+        "star_time_offset_s": _g(n.star_time_offset_s),
     }
     lines += _table("sensors", sensors)
     for idx, q, sig in n.star_heads:

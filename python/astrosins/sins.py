@@ -210,6 +210,8 @@ def run_sins_with_counters(
     cal = calibration or Calibration()
     if star is None and q0 is None:
         raise ValueError("run_sins without star data is pure inertial propagation: give initial_quaternion")
+    if star is not None:
+        star = star.shifted(float(noise.star_time_offset_s))  # a constant tag offset (SensorNoise)
     t = np.ascontiguousarray(gyro.t, dtype=np.float64)
     d = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
     tq = cfg.tq_s if cfg.tq_s is not None else gyro.tq_s

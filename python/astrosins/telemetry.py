@@ -49,6 +49,10 @@ class StarData:
     def __len__(self) -> int:
         return len(self.t)
 
+    def shifted(self, offset_s: float) -> StarData:
+        """The same samples with ``offset_s`` added to every time tag (a constant tag offset)."""
+        return self if offset_s == 0.0 else StarData(self.t + offset_s, self.q, self.valid, self.head)
+
     @staticmethod
     def from_arrays(t: F64, q: F64, valid: Any = None, head: Any = None) -> StarData:
         n = len(t)
@@ -315,7 +319,9 @@ class SensorNoise:
     ``star_heads``: per-head noise ``(head index, q_bh, 1σ about the head axes ["])`` for the MEKF
     (``[mekf.heads.N]`` layout, z = boresight); ``star_rate_noise_gain_per_deg_s``: k of
     σ(ω) = σ(1 + k|ω|[°/s]) (0 = off); ``star_time_sigma_s``: 1σ jitter of the AS time tags [s] (the
-    attitude moves by ω·δt while a tag is wrong by δt; 0 = none)."""
+    attitude moves by ω·δt while a tag is wrong by δt; 0 = none); ``star_time_offset_s``: a constant
+    offset of the AS time tags from the gyro clock [s] — a sample tagged t holds the attitude of
+    t + offset; the estimators add it to the tags (0 = none)."""
 
     arw_rad_rt_s: float
     rrw_rad_s_rt_s: float
@@ -323,6 +329,7 @@ class SensorNoise:
     star_heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()
     star_rate_noise_gain_per_deg_s: float = 0.0
     star_time_sigma_s: float = 0.0
+    star_time_offset_s: float = 0.0
 
     @staticmethod
     def paper_default() -> SensorNoise:

@@ -9,5 +9,6 @@ pub mod alignment;
 pub mod allan;
 pub mod smoother;
 pub mod star_noise;
+pub mod star_offset;
 pub mod star_time;
 pub mod stats;

@@ -6,6 +6,7 @@ use astrosins_calib::allan::{
     fit_noise_terms, ieee952_basis, motion_removed, motion_removed_basis, overlapping_avar_clipped, TERMS,
 };
 use astrosins_calib::star_noise::{estimate_star_noise, second_differences, GyroTrack, EDF_PER_TRIPLE};
+use astrosins_calib::star_offset::time_offset;
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::math::{Quat, Vec3};
 
@@ -162,6 +163,13 @@ fn star_noise_of_an_anisotropic_head_with_bias_and_outliers() {
 /// increment, so the truth is the exact product of the steps), a head of σ = (0.5, 0.5, 3)″ growing as
 /// (1 + 0.3|ω|[°/s]), and star time tags jittered by a white `tag_sigma_s`. Returns the estimate.
 fn pass_with_time_tags(tag_sigma_s: f64, seed: u64) -> astrosins_calib::star_noise::StarNoiseEstimate {
+    let (track, ts, qs, arw) = tagged_pass(tag_sigma_s, 0.0, seed);
+    estimate_star_noise(&second_differences(&track, &ts, &qs), arw * arw, 0.0, 0.0)
+}
+
+/// The pass of [`pass_with_time_tags`] with also a constant tag offset (a sample tagged t holds the
+/// attitude of t + `offset_s`): the gyro track, the star tags and quaternions, and the ARW.
+fn tagged_pass(tag_sigma_s: f64, offset_s: f64, seed: u64) -> (GyroTrack, Vec<f64>, Vec<Quat>, f64) {
     let (tq, as_every, n) = (1.0 / 32.0, 8, 32 * 600);
     let arcsec = 4.848_136_811e-6;
     let deg = core::f64::consts::PI / 180.0;
@@ -196,13 +204,13 @@ fn pass_with_time_tags(tag_sigma_s: f64, seed: u64) -> astrosins_calib::star_noi
             }
         }
         // The tag says t_i while the sample holds the attitude of t_i + δ: the rotation ω δ on top.
-        let delta = tag_sigma_s * rng.normal();
+        let delta = offset_s + tag_sigma_s * rng.normal();
         let q = q_true[i].mul(&rotvec_to_quat([w[0] * delta, w[1] * delta, w[2] * delta]));
         ts.push(i as f64 * tq);
         qs.push(q.mul(&rotvec_to_quat(nb)));
     }
     let track = GyroTrack::new(&t, &d, &GyroCalibration::default()).expect("increasing gyro times");
-    estimate_star_noise(&second_differences(&track, &ts, &qs), arw * arw, 0.0, 0.0)
+    (track, ts, qs, arw)
 }
 
 #[test]
@@ -230,5 +238,27 @@ fn no_time_tag_jitter_is_reported_on_a_pass_without_one() {
         assert!(!est.time_sigma_significant, "seed {seed}: σ_t = {} s reported", est.time_sigma_s);
         let k_tol = Z * est.rate_gain_sigma_per_deg_s;
         assert!((est.rate_gain_per_deg_s - 0.3).abs() < k_tol, "seed {seed}: k {} ± {k_tol}", est.rate_gain_per_deg_s);
+    }
+}
+
+#[test]
+fn a_constant_time_tag_offset_is_learned_where_the_rate_changes() {
+    // Offsets of −4, 1.5 and 8 ms, with and without tag jitter; and none (not reported).
+    let arcsec = 4.848_136_811e-6;
+    for (seed, offset, jitter) in
+        [(41, -4e-3, 0.0), (42, 1.5e-3, 0.0), (43, 8e-3, 2e-3), (44, 0.0, 0.0), (45, 0.0, 2e-3)]
+    {
+        let (track, ts, qs, _) = tagged_pass(jitter, offset, seed);
+        let est = time_offset(&track, &ts, &qs, 1.0 / 32.0, 1.8 * arcsec).expect("offset observable");
+        assert!(
+            (est.offset_s - offset).abs() < Z * est.offset_sigma_s,
+            "seed {seed}: {} ± {} vs {offset}",
+            est.offset_s,
+            est.offset_sigma_s
+        );
+        assert_eq!(est.significant, offset != 0.0, "seed {seed}: {est:?}");
+        // The standard error is of the size the data allow (≈ 0.05 ms here, ≈ 0.5 ms with a 2 ms
+        // jitter of 14″ at 2 °/s on top), not a degenerate 0 or ∞.
+        assert!(est.offset_sigma_s > 1e-6 && est.offset_sigma_s < 1e-3, "seed {seed}: {est:?}");
     }
 }

@@ -5,6 +5,7 @@
 use crate::arrays::{check_cols, from_rows, row};
 use astrosins_calib::allan::{self, NoiseType, TERMS};
 use astrosins_calib::star_noise::{estimate_star_noise, second_differences, GyroTrack};
+use astrosins_calib::star_offset::time_offset;
 use astrosins_calib::stats;
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::math::{Quat, Vec3};
@@ -190,7 +191,52 @@ fn star_noise<'py>(
     Ok(out)
 }
 
+/// The constant offset between one head's time tags and the gyro clock (star_offset.rs): dict with
+/// offset_s (add it to the tags), offset_sigma_s, pairs, clipped, rms_rate_rad_s, residual_rms_rad
+/// and significant; None when the data cannot determine it (too few pairs, no rate change).
+#[pyfunction]
+#[pyo3(signature = (t_gyro, dtheta, t_star, q_star, *, scale_error, misalignment_rad, tq_s, star_sigma_rad))]
+#[allow(clippy::too_many_arguments)]
+fn star_time_offset<'py>(
+    py: Python<'py>,
+    t_gyro: PyReadonlyArray1<'py, f64>,
+    dtheta: PyReadonlyArray2<'py, f64>,
+    t_star: PyReadonlyArray1<'py, f64>,
+    q_star: PyReadonlyArray2<'py, f64>,
+    scale_error: f64,
+    misalignment_rad: [f64; 3],
+    tq_s: f64,
+    star_sigma_rad: f64,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let (dth, qs) = (dtheta.as_array(), q_star.as_array());
+    check_cols("dtheta", &dth, 3)?;
+    check_cols("q_star", &qs, 4)?;
+    let tg: Vec<f64> = t_gyro.as_array().iter().copied().collect();
+    let inc: Vec<Vec3> = (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect();
+    let ts: Vec<f64> = t_star.as_array().iter().copied().collect();
+    let q: Vec<Quat> = (0..qs.nrows()).map(|i| Quat(row::<4>(&qs, i))).collect();
+    if ts.len() != q.len() {
+        return Err(PyValueError::new_err("t_star and q_star must have the same number of rows"));
+    }
+    let cal = GyroCalibration { scale_error, misalignment_rad };
+    let res = py.detach(|| {
+        let track = GyroTrack::new(&tg, &inc, &cal)?;
+        time_offset(&track, &ts, &q, tq_s, star_sigma_rad)
+    });
+    let Some(e) = res else { return Ok(None) };
+    let out = PyDict::new(py);
+    out.set_item("offset_s", e.offset_s)?;
+    out.set_item("offset_sigma_s", e.offset_sigma_s)?;
+    out.set_item("pairs", e.pairs)?;
+    out.set_item("clipped", e.clipped)?;
+    out.set_item("rms_rate_rad_s", e.rms_rate_rad_s)?;
+    out.set_item("residual_rms_rad", e.residual_rms_rad)?;
+    out.set_item("significant", e.significant)?;
+    Ok(Some(out))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(star_time_offset, m)?)?;
     m.add_function(wrap_pyfunction!(allan_variance, m)?)?;
     m.add_function(wrap_pyfunction!(allan_basis, m)?)?;
     m.add_function(wrap_pyfunction!(allan_edf, m)?)?;
