@@ -186,6 +186,18 @@ def calibrate(
     if method not in METHODS:
         raise ValueError(f"unknown calibration method {method!r} (choose from {', '.join(METHODS)})")
     cfg = config or CalibrationConfig()
+    gyro, star, _ = checked_inputs(gyro, star)
+    _single_stream(star)
+    _check_no_gap(gyro)
+    warnings: list[str] = []
+    offset = star_time_offset(gyro, star)
+    if offset is not None and offset["significant"]:
+        # The AS rates would lag the gyro's by it: ω(t + δ) − ω(t) ≈ ω̇δ reads as misalignment.
+        star = star.shifted(float(offset["offset_s"]))
+        warnings.append(
+            f"star time tags offset from the gyro clock by {offset['offset_s'] * 1e3:+.3g} ms "
+            f"(± {offset['offset_sigma_s'] * 1e3:.2g}): added to the tags before the fit"
+        )
     rep = calibrate_report(gyro, star, cfg)
     chosen = rep[method]
     if "error" in chosen:
@@ -210,8 +222,42 @@ def calibrate(
     stats["config"] = asdict(cfg)
     stats["outliers_rejected"] = len(rep["rates"]["rejected_t"])
     stats["outlier_times_s"] = [float(t) for t in rep["rates"]["rejected_t"]]
+    for key in ("gyro_spikes", "gyro_saturated", "saturated_excluded"):
+        stats[key] = int(rep["rates"][key])
+    stats["star_time_offset_s"] = float(offset["offset_s"]) if offset is not None and offset["significant"] else 0.0
+    if stats["saturated_excluded"]:
+        warnings.append(
+            f"{stats['gyro_saturated']} saturated gyro increments: {stats['saturated_excluded']} rate samples "
+            "around them left out (the fast motion there is not measured); m and Δ are less accurate"
+        )
+    if stats["gyro_spikes"]:
+        warnings.append(f"{stats['gyro_spikes']} gyro spikes replaced by the line through their neighbours")
+    stats["warnings"] = warnings
     d = chosen["misalignment_rad"]
     return Calibration(float(chosen["scale_error"]), (float(d[0]), float(d[1]), float(d[2])), stats)
+
+
+def star_time_offset(gyro: GyroData, star: StarData) -> dict[str, Any] | None:
+    """The constant offset of the star time tags from the gyro clock (``star_offset.rs``: ``offset_s``
+    to add to the tags, ``offset_sigma_s``, ``significant``), or None when the data cannot tell."""
+    valid = np.asarray(star.valid, dtype=bool) & np.isfinite(star.t)
+    t = np.asarray(star.t, dtype=np.float64)[valid]
+    order = np.argsort(t, kind="stable")
+    q = np.asarray(star.q, dtype=np.float64)[valid][order]
+    if len(t) < 3 or len(gyro) < 2:
+        return None
+    out = _native.star_time_offset(
+        np.ascontiguousarray(gyro.t, dtype=np.float64),
+        np.ascontiguousarray(gyro.dtheta, dtype=np.float64),
+        np.ascontiguousarray(t[order]),
+        np.ascontiguousarray(q),
+        scale_error=0.0,
+        misalignment_rad=[0.0, 0.0, 0.0],
+        tq_s=float(gyro.tq_s),
+        # Any significant offset matters here (it reads as misalignment): no relevance threshold.
+        star_sigma_rad=0.0,
+    )
+    return None if out is None else dict(out)
 
 
 def misalignment_quaternion(cal: Calibration) -> np.ndarray:

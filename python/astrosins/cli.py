@@ -369,6 +369,8 @@ def calibrate(
         except cal_mod.CalibrationInputError as exc:
             raise ValueError(f"{gyro if exc.stream == 'gyro' else star}: {exc}") from None
         cal_mod.write_calibration_json(out, result)
+    for w in result.stats.get("warnings", []):
+        typer.echo(f"warning: {w}", err=True)
     table = Table(title=f"Gyro calibration ({result.stats['sample_count']} rate samples)")
     table.add_column("quantity")
     table.add_column("rigid LS m, Δ, b (written)", justify="right")

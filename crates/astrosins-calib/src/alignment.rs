@@ -38,6 +38,7 @@ pub mod paper;
 pub mod rates;
 pub mod rigid;
 pub mod savgol;
+pub mod screening;
 pub mod synthetic;
 
 use astrosins_core::calibration::GyroCalibration;
@@ -316,6 +317,11 @@ pub struct CalibrationReport {
     pub rigid: Result<RigidEstimate, CalibError>,
     /// Samples dropped by the outlier screening (their times).
     pub rejected_t: Vec<f64>,
+    /// The increment screen ([`screening`]): spikes replaced, saturated increments, and the rate
+    /// samples left out for a saturated increment in their window.
+    pub gyro_spikes: usize,
+    pub gyro_saturated: usize,
+    pub saturated_excluded: usize,
 }
 
 /// Per-sample weights 1/σ̂_k² from the local robust scale of the residuals against the rigid model
@@ -397,7 +403,8 @@ pub fn screen_outliers(rates: &RateSeries, scale: f64, q_delta: &Quat, bias_rad_
     (keep, rejected)
 }
 
-/// Extracts the rates and runs the three estimators; screens outliers against the rigid fit
+/// Screens the increments ([`screening`]: spikes replaced, rate samples near a saturation left out),
+/// extracts the rates and runs the three estimators; screens outliers against the rigid fit
 /// ([`screen_outliers`]) and re-runs them on the clean samples. Input errors fail the whole call;
 /// an estimator that the data cannot support reports `CalibError::Unobservable` in its own slot.
 pub fn calibrate(
@@ -408,7 +415,12 @@ pub fn calibrate(
     star_valid: Option<&[bool]>,
     cfg: &AlignmentConfig,
 ) -> Result<CalibrationReport, CalibError> {
-    let all_rates = extract_rates(gyro_t, dtheta_g_rad, star_t, star_q, star_valid, cfg)?;
+    let mut steps: Vec<f64> = gyro_t.windows(2).map(|w| w[1] - w[0]).collect();
+    let tq = median(&mut steps);
+    let screened = screening::screen_increments(gyro_t, dtheta_g_rad, tq);
+    let all_rates = extract_rates(gyro_t, &screened.dtheta_g_rad, star_t, star_q, star_valid, cfg)?;
+    let half_span = cfg.sg_half_window as f64 * all_rates.to_s;
+    let (all_rates, saturated_excluded) = screening::without_saturation(&all_rates, &screened.saturated_t, half_span);
     let run = |rates: &RateSeries| {
         let paper = paper_estimate(rates, cfg);
         let joint = joint_estimate(rates, cfg);
@@ -442,5 +454,15 @@ pub fn calibrate(
         }
     }
     let observability = observability(&rates, cfg);
-    Ok(CalibrationReport { rates, observability, paper, joint, rigid, rejected_t })
+    Ok(CalibrationReport {
+        rates,
+        observability,
+        paper,
+        joint,
+        rigid,
+        rejected_t,
+        gyro_spikes: screened.spikes,
+        gyro_saturated: screened.saturated_t.len(),
+        saturated_excluded,
+    })
 }

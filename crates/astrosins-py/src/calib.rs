@@ -160,6 +160,9 @@ fn calibrate_gyro<'py>(
     rates.set_item("to_s", report.rates.to_s)?;
     rates.set_item("tq_s", report.rates.tq_s)?;
     rates.set_item("rejected_t", report.rejected_t.clone().into_pyarray(py))?;
+    rates.set_item("gyro_spikes", report.gyro_spikes)?;
+    rates.set_item("gyro_saturated", report.gyro_saturated)?;
+    rates.set_item("saturated_excluded", report.saturated_excluded)?;
     out.set_item("rates", rates)?;
     let o = &report.observability;
     let obs = PyDict::new(py);

@@ -3,6 +3,7 @@
 //! the Python front is `astrosins.characterize`.
 
 use crate::arrays::{check_cols, from_rows, row};
+use astrosins_calib::alignment::screening::screen_increments;
 use astrosins_calib::allan::{self, NoiseType, TERMS};
 use astrosins_calib::star_noise::{estimate_star_noise, second_differences, GyroTrack};
 use astrosins_calib::star_offset::time_offset;
@@ -191,7 +192,8 @@ fn star_noise<'py>(
     Ok(out)
 }
 
-/// The constant offset between one head's time tags and the gyro clock (star_offset.rs): dict with
+/// The constant offset between one head's time tags and the gyro clock (star_offset.rs, on the
+/// increments screened for spikes and saturation, alignment/screening.rs): dict with
 /// offset_s (add it to the tags), offset_sigma_s, pairs, clipped, rms_rate_rad_s, residual_rms_rad
 /// and significant; None when the data cannot determine it (too few pairs, no rate change).
 #[pyfunction]
@@ -220,7 +222,9 @@ fn star_time_offset<'py>(
     }
     let cal = GyroCalibration { scale_error, misalignment_rad };
     let res = py.detach(|| {
-        let track = GyroTrack::new(&tg, &inc, &cal)?;
+        // Spikes screened first: one in a rate window is a high-leverage point of the regression.
+        let screened = screen_increments(&tg, &inc, tq_s);
+        let track = GyroTrack::new(&tg, &screened.dtheta_g_rad, &cal)?;
         time_offset(&track, &ts, &q, tq_s, star_sigma_rad)
     });
     let Some(e) = res else { return Ok(None) };
