@@ -134,7 +134,8 @@ struct Step {
     /// [`Mekf::quality`] after the updates at this step.
     quality: bool,
     /// Steps before this one whose increments the screen now finds saturated too
-    /// ([`Mekf::saturated_before`]): their rows are flagged.
+    /// ([`Mekf::saturated_before`]), or whose attitude a gross re-acquisition contradicts
+    /// ([`Mekf::superseded_steps`]): their rows are flagged.
     flag_back: usize,
 }
 
@@ -218,8 +219,10 @@ fn forward(
             mat6::identity()
         };
         let mut restart = false;
+        let mut superseded = 0;
         while j < star.len() && star[j].t <= t + TIME_TOL_S {
             restart |= apply(&mut f, &star[j], t - star[j].t, &mut results[j]);
+            superseded = superseded.max(f.superseded_steps());
             j += 1;
         }
         if f.is_initialized() {
@@ -238,7 +241,7 @@ fn forward(
                     phi,
                     restart,
                     quality: f.quality(),
-                    flag_back: f.saturated_before() as usize,
+                    flag_back: (f.saturated_before().max(superseded)) as usize,
                 },
             );
         }

@@ -310,14 +310,25 @@ fn spd_inverse_inverts() {
 #[test]
 fn a_wrong_start_does_not_lock_the_gate() {
     let cfg = MekfConfig::paper_default();
-    let mut f = Mekf::new(&cfg).expect("cfg");
     let q = Quat::from_rotvec([0.4, -0.1, 0.2]);
-    // Initialised from an outlier 1000σ away: every good sample is gated, then the filter restarts.
-    f.update_default(&q.mul(&Quat::from_rotvec([1000.0 * cfg.star_noise_rad, 0.0, 0.0])));
+    // Initialised from an outlier 10σ away (not gross): every good sample is gated, then after
+    // max_consecutive_rejections the filter restarts.
+    let mut f = Mekf::new(&cfg).expect("cfg");
+    f.update_default(&q.mul(&Quat::from_rotvec([10.0 * cfg.star_noise_rad, 0.0, 0.0])));
     for _ in 0..cfg.max_consecutive_rejections {
         assert_eq!(f.update_default(&q).outcome, UpdateOutcome::Gated);
+        assert!(f.quality(), "a 10σ disagreement is not gross: no flag");
     }
     assert_eq!(f.update_default(&q).outcome, UpdateOutcome::Restarted);
     assert!(vec3::norm(attitude_error(&q, &f.state().q_bi)) < 1e-12);
+    assert_eq!(f.update_default(&q).outcome, UpdateOutcome::Accepted);
+    // From an outlier 1000σ away (gross): the first good sample is a candidate (the estimates are
+    // flagged), the second agrees with it and restarts the filter.
+    let mut f = Mekf::new(&cfg).expect("cfg");
+    f.update_default(&q.mul(&Quat::from_rotvec([1000.0 * cfg.star_noise_rad, 0.0, 0.0])));
+    assert_eq!(f.update_default(&q).outcome, UpdateOutcome::Gated);
+    assert!(!f.quality());
+    assert_eq!(f.update_default(&q).outcome, UpdateOutcome::Restarted);
+    assert!(f.quality() && vec3::norm(attitude_error(&q, &f.state().q_bi)) < 1e-12);
     assert_eq!(f.update_default(&q).outcome, UpdateOutcome::Accepted);
 }

@@ -171,11 +171,13 @@ fn a_pending_restart_waits_for_a_sample_below_the_gate() {
     let c = MekfConfig { max_consecutive_rejections: 5, ..cfg(GATE_RAD_S) };
     let mut f = Mekf::new(&c).expect("cfg");
     assert!(f.initialize(&Quat::IDENTITY));
-    let far = Quat::from_rotvec([0.0, 0.0, 10.0 * RAD_PER_DEG]);
-    for _ in 0..5 {
+    // Two wrong attitudes in turn: gross, but no two consecutive samples agree (no re-acquisition).
+    let far = |i: usize| Quat::from_rotvec(if i % 2 == 0 { [0.0, 0.0, 0.17] } else { [0.17, 0.0, 0.0] });
+    for i in 0..5 {
         f.propagate([0.0; 3]);
-        assert_eq!(f.update_default(&far).outcome, UpdateOutcome::Gated);
+        assert_eq!(f.update_default(&far(i)).outcome, UpdateOutcome::Gated);
     }
+    let far = far(5);
     let fast = [2.0 * RAD_PER_DEG * TQ, 0.0, 0.0];
     f.propagate(fast);
     f.propagate(fast);
@@ -297,23 +299,39 @@ fn an_isolated_outlier_after_a_gated_maneuver_does_not_restart() {
 }
 
 #[test]
-fn the_ungated_filter_never_reacquires() {
-    // Same story without the gate: no rate-gated stretch, so agreeing rejected samples only count
-    // towards the generic restart.
-    let mut f = Mekf::new(&MekfConfig { max_consecutive_rejections: 0, ..cfg(f64::INFINITY) }).expect("cfg");
-    assert!(f.initialize(&Quat::IDENTITY));
-    for k in 1..=40 * STAR_EVERY {
-        f.propagate([0.0; 3]);
-        if k % STAR_EVERY == 0 {
-            f.update_default(&Quat::IDENTITY);
-        }
-    }
-    let off = Quat::from_rotvec([0.0, 20.0 * RAD_PER_ARCSEC, 0.0]);
-    for _ in 0..5 {
-        for _ in 0..STAR_EVERY {
+fn the_ungated_filter_reacquires_only_gross_errors() {
+    // Without the gate there is no rate-gated stretch: agreeing rejected samples of a moderate error
+    // (5″ = 15σ of the AS) only count towards the generic restart; a gross one (20″ = 60σ, beyond
+    // GROSS_FACTOR × the gate) re-acquires at the second sample.
+    for (off_arcsec, expect) in [
+        (5.0, [UpdateOutcome::Gated; 5]),
+        (
+            20.0,
+            [
+                UpdateOutcome::Gated,
+                UpdateOutcome::Restarted,
+                UpdateOutcome::Accepted,
+                UpdateOutcome::Accepted,
+                UpdateOutcome::Accepted,
+            ],
+        ),
+    ] {
+        let mut f = Mekf::new(&MekfConfig { max_consecutive_rejections: 0, ..cfg(f64::INFINITY) }).expect("cfg");
+        assert!(f.initialize(&Quat::IDENTITY));
+        for k in 1..=40 * STAR_EVERY {
             f.propagate([0.0; 3]);
+            if k % STAR_EVERY == 0 {
+                f.update_default(&Quat::IDENTITY);
+            }
         }
-        assert_eq!(f.update_default(&off).outcome, UpdateOutcome::Gated);
+        let off = Quat::from_rotvec([0.0, off_arcsec * RAD_PER_ARCSEC, 0.0]);
+        let mut out = vec![];
+        for _ in 0..5 {
+            for _ in 0..STAR_EVERY {
+                f.propagate([0.0; 3]);
+            }
+            out.push(f.update_default(&off).outcome);
+        }
+        assert_eq!(out, expect, "{off_arcsec}″");
     }
-    assert_eq!(f.counters().restarted, 0);
 }

@@ -261,3 +261,45 @@ fn a_large_attitude_error_after_a_gated_maneuver_is_reacquired_in_the_inertial_f
         assert!(err < REACQUIRED_TOL_ARCSEC, "seed {seed}: {err}″ after the re-acquisition");
     }
 }
+
+#[test]
+fn a_wrong_initial_attitude_is_reacquired_at_the_second_sample_and_its_rows_flagged() {
+    // Started from a given attitude 5° or 30° off (its prior σ is 1°: 5σ, not gross for the state,
+    // but 5e4σ of the AS): the first sample is a candidate (rows flagged), the second agrees with it
+    // in the inertial frame and restarts the filter; the rows before are reported superseded.
+    for (seed, angle_deg) in [(9, 5.0), (10, 30.0)] {
+        let p = pass(
+            Motion {
+                q0: Quat::from_rotvec([0.2, 0.1, -0.4]),
+                u1: [0.2 * RAD_PER_DEG, 0.3 * RAD_PER_DEG, 0.0],
+                u2: [0.0; 3],
+            },
+            640,
+            seed,
+        );
+        let mut f = Mekf::new(&cfg()).expect("cfg");
+        let wrong = p.star[0].1.mul(&Quat::from_rotvec(vec3::scale([0.6, 0.0, 0.8], angle_deg * RAD_PER_DEG)));
+        assert!(f.initialize(&wrong));
+        let mut outcomes = vec![];
+        let mut rows = vec![];
+        let mut superseded = 0;
+        for (k, d) in p.dtheta_g.iter().enumerate() {
+            f.propagate(*d);
+            if let Some((_, q)) = p.star.iter().find(|(i, _)| *i == k + 1) {
+                outcomes.push(f.update_default(q).outcome);
+                superseded = superseded.max(f.superseded_steps());
+            }
+            rows.push((f.quality(), vec3::norm(attitude_error(&p.q_true[k], &f.state().q_bi)) * ARCSEC_PER_RAD));
+        }
+        assert_eq!(outcomes[..2], [UpdateOutcome::Gated, UpdateOutcome::Restarted], "seed {seed}: {outcomes:?}");
+        // Restarted with the bias covariance reopened: it converges again (a few samples beyond the
+        // gate on the way), with no further restart.
+        let accepted = outcomes[2..].iter().filter(|o| **o == UpdateOutcome::Accepted).count();
+        assert!(!outcomes[2..].contains(&UpdateOutcome::Restarted) && accepted * 10 >= 9 * (outcomes.len() - 2));
+        // Between the two samples the filter cannot vouch; before the first it did not know yet —
+        // the restart reports every step since the start superseded (the 15 rows before it).
+        assert!(rows[STAR_EVERY..2 * STAR_EVERY - 1].iter().all(|(q, _)| !q), "seed {seed}");
+        assert!(superseded as usize >= 2 * STAR_EVERY - 1, "seed {seed}: {superseded}");
+        assert!(rows[2 * STAR_EVERY..].iter().all(|(q, e)| *q && *e < REACQUIRED_TOL_ARCSEC), "seed {seed}");
+    }
+}

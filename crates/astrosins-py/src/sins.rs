@@ -261,6 +261,7 @@ fn sins_run<'py>(
         (0..st.len()).map(|i| (st[i], Quat([sq[[i, 0]], sq[[i, 1]], sq[[i, 2]], sq[[i, 3]]]), sv[i] != 0.0)).collect();
     let (est, counters) = py.detach(move || {
         let mut out: Vec<SinsEstimate> = Vec::with_capacity(gyro.len() / 2 + 8);
+        let mut superseded: Vec<(f64, f64)> = Vec::new();
         let mut k = 0;
         // AS samples are pushed before the gyro sample of the same time (both on one clock).
         let tol = 0.25 * tq_s;
@@ -271,13 +272,21 @@ fn sins_run<'py>(
                 k += 1;
             }
             let _ = sins.push_gyro(t, d);
+            superseded.extend(sins.take_superseded());
             while let Some(e) = sins.pop_estimate() {
                 out.push(e);
             }
         }
         sins.flush();
+        superseded.extend(sins.take_superseded());
         while let Some(e) = sins.pop_estimate() {
             out.push(e);
+        }
+        // Estimates a gross re-acquisition showed wrong (Sins::take_superseded) are flagged.
+        for e in &mut out {
+            if superseded.iter().any(|(a, b)| e.t_s > *a && e.t_s < *b) {
+                e.quality = false;
+            }
         }
         (out, sins.counters())
     });

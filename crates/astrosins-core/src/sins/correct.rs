@@ -24,7 +24,12 @@
 //! a wrong attitude carried by correct increments is a constant inertial rotation (Λ̂ = P ∘ Λ), while
 //! its body-axes error vector turns with the body (23° of error turn by 180″ between two samples
 //! 0.25 s apart at 0.5 °/s, far beyond the agreement gate). An isolated outlier does not agree with
-//! its neighbour.
+//! its neighbour. While the last sample disagrees grossly and nothing has settled it (the next
+//! sample agrees with the estimate, or with it), the estimates carry quality 0: either the sample or
+//! the estimate is wrong by far more than the AS noise, and the estimator cannot tell which yet (a
+//! wrong initial attitude, a misidentified sample). A re-acquisition that settles a gross
+//! disagreement reports the estimates since the AS last confirmed the attitude as superseded
+//! ([`crate::sins::Sins::take_superseded`]): a caller that still holds them flags them.
 
 use crate::correct::forecast::Forecast;
 use crate::correct::luenberger::{Correction, CovarianceModel, Luenberger, NoiseModel};
@@ -130,6 +135,13 @@ pub struct CorrectionStage {
     ever_corrected: bool,
     /// Inertial-frame error of the last rejected sample (module docs, re-acquisition).
     reset_candidate: Option<Vec3>,
+    /// The last AS sample disagreed grossly (beyond [`REACQUIRE_GROSS_FACTOR`] × the agreement gate)
+    /// and nothing has settled it yet: the estimate cannot be vouched for (module docs).
+    gross_pending: bool,
+    /// Time of the last node the AS confirmed the attitude at (a correction or a reset).
+    confirmed_t: f64,
+    /// A gross re-acquisition contradicted the estimates in (from, to) (module docs); taken by the caller.
+    superseded: Option<(f64, f64)>,
     /// The attitude must be re-acquired (after a gyro saturation).
     force_reacquire: bool,
     /// Consecutive rejected samples.
@@ -175,6 +187,9 @@ impl CorrectionStage {
             last_correction_t: f64::NEG_INFINITY,
             ever_corrected: false,
             reset_candidate: None,
+            gross_pending: false,
+            confirmed_t: f64::NEG_INFINITY,
+            superseded: None,
             force_reacquire: false,
             rejections: 0,
             off_grid: 0,
@@ -304,6 +319,7 @@ impl CorrectionStage {
                     att.known = true;
                     self.observer.reset_attitude_with(&r);
                     self.force_reacquire = false;
+                    self.gross_pending = false;
                     counters.resets += 1;
                     true
                 } else if rate <= self.rate_threshold_rad_s {
@@ -340,17 +356,19 @@ impl CorrectionStage {
             && self.observer.nis_with(delta, r) <= self.gap_update_chi2;
         if kalman_after_gap && self.apply(t, delta, qm, r, att, counters) {
             self.reset_candidate = None;
+            self.gross_pending = false;
             return true;
         }
         if gap {
-            return self.reset_after_gap(delta, qm, r, att, counters);
+            return self.reset_after_gap(t, delta, qm, r, att, counters);
         }
         if self.apply(t, delta, qm, r, att, counters) {
             self.reset_candidate = None;
+            self.gross_pending = false;
             self.rejections = 0;
             return true;
         }
-        self.reacquire_or_reject(qm, r, att, counters, false)
+        self.reacquire_or_reject(t, qm, r, att, counters, false)
     }
 
     /// The inertial-frame error of the estimate against a measurement (module docs).
@@ -363,6 +381,7 @@ impl CorrectionStage {
     /// the candidate and counts as an outlier.
     fn reacquire_or_reject(
         &mut self,
+        t: f64,
         qm: Quat,
         r: &Mat3,
         att: &mut Attitude,
@@ -376,23 +395,44 @@ impl CorrectionStage {
         let allowed = after_gap || self.rejections >= REACQUIRE_AFTER_REJECTIONS || vec3::norm(eps) > gross;
         let agrees = self.reset_candidate.is_some_and(|prev| vec3::sub(eps, prev).iter().all(|x| x.abs() <= lim));
         if allowed && agrees {
+            if self.gross_pending {
+                // The estimates since the AS last confirmed the attitude were on the one it contradicts.
+                self.superseded = Some((self.confirmed_t, t));
+            }
             att.q = qm;
             self.observer.reset_attitude_with(r);
             counters.resets += 1;
+            self.confirmed_t = t;
             self.reset_candidate = None;
+            self.gross_pending = false;
             self.force_reacquire = false;
             self.rejections = 0;
             return true;
         }
         self.reset_candidate = Some(eps);
+        self.gross_pending = vec3::norm(eps) > gross;
         counters.outliers += 1;
         false
+    }
+
+    /// The interval (from, to) of estimate times a gross re-acquisition at `to` contradicted, since
+    /// the AS last confirmed the attitude at `from` (−∞: never, a wrong initial attitude); taken once.
+    pub fn take_superseded(&mut self) -> Option<(f64, f64)> {
+        self.superseded.take()
+    }
+
+    /// True while the last AS sample disagreed grossly with the estimate and no later sample has
+    /// settled it (agreed with the estimate, or with the disagreeing one: a re-acquisition).
+    #[must_use]
+    pub fn gross_disagreement_pending(&self) -> bool {
+        self.gross_pending
     }
 
     /// The observer's correction with δ; false when its gate rejects δ.
     fn apply(&mut self, t: f64, delta: Vec3, qm: Quat, r: &Mat3, att: &mut Attitude, counters: &mut Counters) -> bool {
         match self.observer.correct_with(delta, r) {
             Correction::Applied { dphi_rad, bias_rad_s } => {
+                self.confirmed_t = t;
                 let q = att.q.mul(&Quat::from_rotvec(dphi_rad));
                 att.q = q.normalized().unwrap_or(qm);
                 self.forecast.record(t, bias_rad_s, self.observer.bias_sigma_rad_s());
@@ -407,6 +447,7 @@ impl CorrectionStage {
     /// (grown) predicted covariance, or agree with the previous rejected sample.
     fn reset_after_gap(
         &mut self,
+        t: f64,
         delta: Vec3,
         qm: Quat,
         r: &Mat3,
@@ -418,10 +459,11 @@ impl CorrectionStage {
             self.observer.reset_attitude_with(r);
             counters.resets += 1;
             self.reset_candidate = None;
+            self.gross_pending = false;
             self.rejections = 0;
             return true;
         }
-        self.reacquire_or_reject(qm, r, att, counters, true)
+        self.reacquire_or_reject(t, qm, r, att, counters, true)
     }
 
     /// The increments can no longer be trusted to have carried the attitude (gyro saturation): the next

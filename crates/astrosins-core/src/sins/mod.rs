@@ -287,6 +287,14 @@ impl Sins {
         self.finished = true;
     }
 
+    /// The interval (from, to) of estimate times that a gross re-acquisition at `to` showed wrong:
+    /// they were on the attitude it contradicts, since the AS last confirmed it at `from` (−∞ for a
+    /// wrong initial attitude). Taken once; a caller that still holds those estimates flags them
+    /// (`quality` false), as the batch runner does.
+    pub fn take_superseded(&mut self) -> Option<(f64, f64)> {
+        self.correct.take_superseded()
+    }
+
     /// Pops the oldest estimate not yet read.
     pub fn pop_estimate(&mut self) -> Option<SinsEstimate> {
         self.output.pop()
@@ -494,7 +502,7 @@ impl Sins {
 
     fn emit_estimate(&mut self, t: f64, q: Quat, w: Vec3, corrected: bool) {
         let obs = self.correct.observer();
-        let quality = !self.correct.reacquisition_pending();
+        let quality = !self.correct.reacquisition_pending() && !self.correct.gross_disagreement_pending();
         self.output.emit(SinsEstimate {
             quality,
             t_s: t,

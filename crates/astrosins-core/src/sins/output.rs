@@ -25,8 +25,9 @@ pub struct SinsEstimate {
     pub attitude_sigma_rad: f64,
     /// 1σ bias uncertainty per axis [rad/s].
     pub bias_sigma_rad_s: f64,
-    /// False when the estimator cannot vouch for this estimate (a gyro saturation not yet followed by
-    /// a re-acquisition of the attitude from the AS).
+    /// False when the estimator cannot vouch for this estimate: a gyro saturation not yet followed by
+    /// a re-acquisition of the attitude from the AS, or a gross disagreement with the last AS sample
+    /// not yet settled ([`crate::sins::correct`]).
     pub quality: bool,
 }
 

@@ -48,7 +48,15 @@
 //! *keeping b̂ and its covariance* (P11 = R, P12 = 0, P22 kept), like the SINS's attitude reset after a
 //! gap. Reported as [`UpdateOutcome::Restarted`] (a discontinuity the smoother does not cross). The
 //! generic restart after `max_consecutive_rejections` reopens the bias covariance instead, which on
-//! `agile` costs ≈ 10 % bias RMS. Only a rate-gated or saturated filter ever re-acquires.
+//! `agile` costs ≈ 10 % bias RMS. A gross disagreement (a rejected sample beyond [`GROSS_FACTOR`]
+//! × the gate in σ of its own noise R: a wrong initial attitude, a misidentified sample, a drift
+//! grown from a wrong bias) arms the re-acquisition at any time, as in the SINS: the first such sample
+//! is a candidate, and until the next sample settles it (agreeing with the estimate, or with the
+//! candidate) the estimates carry quality 0, since either the sample or the estimate is wrong by far
+//! more than the noise. Agreeing, it restarts the filter like the generic restart (b̂ kept, its
+//! covariance reopened: a drift from a wrong bias is as gross as a jump) and reports the steps since
+//! the AS last confirmed the attitude ([`Mekf::superseded_steps`]): their estimates were on the
+//! attitude it contradicts, and the whole-pass runner flags them.
 //!
 //! **Agreement in the inertial frame.** Two samples agree when their errors in the **inertial** frame,
 //! ε = rotvec(Λ_m ∘ Λ̂~), differ by less than the gate: `d_Bᵀ (2R)⁻¹ d_B ≤ gate_chi2` with
@@ -96,6 +104,11 @@ pub use config::{
     MekfConfig, MekfConfigError, MekfCounters, PropagateStatus, UpdateOutcome, CHI2_3DOF_99, CHI2_3DOF_999,
     MAX_INCREMENT_RAD, UNIT_NORM_TOL,
 };
+
+/// A rejected sample is a gross disagreement beyond this multiple of the gate in σ of its own AS
+/// noise (the SINS's `REACQUIRE_GROSS_FACTOR`): `zᵀR⁻¹z > 10² × gate_chi2`, ≈ 40σ at the default
+/// gate (13″ at 0.33″).
+pub const GROSS_FACTOR: f64 = 10.0;
 
 /// Lost increments held at most in [`Mekf::bridge_gap`] (2 s at 32 Hz): beyond, the attitude is
 /// held and the covariance grows statically — it is re-acquired from the AS either way.
@@ -161,6 +174,13 @@ pub struct Mekf {
     candidate: Option<Vec3>,
     /// Increments before the last one that the screen found saturated too (a flat top recognised late).
     saturated_before: u32,
+    /// The last sample disagreed grossly and nothing has settled it yet (module docs).
+    gross_pending: bool,
+    /// Propagation steps since the AS last confirmed the attitude (an accepted update, an
+    /// initialisation, a re-acquisition).
+    unconfirmed_steps: u32,
+    /// After a gross re-acquisition: the steps before it whose attitude it contradicts.
+    superseded: u32,
 }
 
 /// `C_h diag(σ_x², σ_y², σ_z²) C_hᵀ`: the body-axes noise of a head with mounting quaternion `q_bh`
@@ -211,6 +231,9 @@ impl Mekf {
             reacquire_pending: false,
             candidate: None,
             saturated_before: 0,
+            gross_pending: false,
+            unconfirmed_steps: 0,
+            superseded: 0,
         })
     }
 
@@ -233,11 +256,20 @@ impl Mekf {
         self.initialized
     }
 
-    /// False while the filter cannot vouch for its attitude: after a gyro saturation, until the
-    /// attitude is re-acquired from the AS (module docs, increment screen).
+    /// False while the filter cannot vouch for its attitude: after a gyro saturation or a gap, until
+    /// the attitude is re-acquired from the AS (module docs, increment screen), and while the last AS
+    /// sample disagrees grossly and nothing has settled it (module docs, re-acquisition).
     #[must_use]
     pub fn quality(&self) -> bool {
-        !self.reacquire_pending
+        !self.reacquire_pending && !self.gross_pending
+    }
+
+    /// After the last [`Mekf::update`]: when it re-acquired the attitude from a gross disagreement,
+    /// the number of propagation steps before it since the AS last confirmed the attitude — their
+    /// estimates were on the attitude it contradicts (a wrong initial attitude); else 0.
+    #[must_use]
+    pub fn superseded_steps(&self) -> u32 {
+        self.superseded
     }
 
     /// After the last [`Mekf::propagate`]: how many increments before it were saturated too, as the
@@ -261,6 +293,8 @@ impl Mekf {
         self.rejections = 0;
         self.after_rate_gate = false;
         self.reacquire_pending = false;
+        self.gross_pending = false;
+        self.unconfirmed_steps = 0;
         self.candidate = None;
         true
     }
@@ -357,6 +391,7 @@ impl Mekf {
             self.have_prev = true;
             return PropagateStatus::NotInitialized;
         }
+        self.unconfirmed_steps = self.unconfirmed_steps.saturating_add(1);
         let phi = if self.cfg.coning_correction { self.strapdown_rotation(a) } else { a };
         let dq = Quat::from_rotvec(phi);
         self.q = self.q.mul(&dq).normalized().unwrap_or(self.q);
@@ -429,6 +464,7 @@ impl Mekf {
     }
 
     fn update_inner(&mut self, q_meas: &Quat, r_given: &Mat3) -> UpdateStatus {
+        self.superseded = 0;
         let none = |outcome| UpdateStatus { accepted: false, nis: f64::NAN, residual_rad: [0.0; 3], outcome };
         if !Self::unit_ok(q_meas) {
             return none(UpdateOutcome::InvalidQuaternion);
@@ -450,18 +486,7 @@ impl Mekf {
         }
         let restart = self.cfg.max_consecutive_rejections > 0 && self.rejections >= self.cfg.max_consecutive_rejections;
         if !self.initialized || restart {
-            // The configured σ₀ is the prior; the AS sample is good to σ_st, far better. A restart
-            // keeps b̂ but reopens its covariance.
-            let q = q_meas.normalized().unwrap_or(Quat::IDENTITY);
-            let (b, have_prev, a_prev) = (self.b, self.have_prev, self.a_prev);
-            self.initialize(&q);
-            if restart {
-                self.b = b;
-            }
-            self.have_prev = have_prev;
-            self.a_prev = a_prev;
-            self.rejections = 0;
-            self.p.reset_attitude(r_body);
+            self.restart_from(q_meas, r_body, restart);
             return none(if restart { UpdateOutcome::Restarted } else { UpdateOutcome::Initialized });
         }
         let z = error_vector(&self.q, q_meas);
@@ -479,14 +504,29 @@ impl Mekf {
             return none(UpdateOutcome::InvalidNoise);
         };
         if nis > self.cfg.gate_chi2 {
-            if self.after_rate_gate && self.candidate_agrees(q_meas, r_body) {
-                self.reacquire(q_meas, r_body);
+            // Gross against the sample's own noise, not the state's covariance: a given initial
+            // attitude 5° off is 5σ of its 1° prior but 5e4σ of the AS.
+            let gross = mat3::inverse(r_body)
+                .map(|w| vec3::dot(z, mat3::mul_vec(&w, z)))
+                .is_some_and(|x| x > GROSS_FACTOR * GROSS_FACTOR * self.cfg.gate_chi2);
+            if (self.after_rate_gate || gross) && self.candidate_agrees(q_meas, r_body) {
+                if gross {
+                    // A gross error: the attitude and the bias learnt with it are both suspect (a
+                    // drift that grew from a wrong bias looks the same): the generic restart.
+                    self.superseded = self.unconfirmed_steps;
+                    self.restart_from(q_meas, r_body, true);
+                } else {
+                    self.reacquire(q_meas, r_body);
+                }
                 return UpdateStatus { accepted: false, nis, residual_rad: z, outcome: UpdateOutcome::Restarted };
             }
+            self.gross_pending = gross;
             self.rejections = self.rejections.saturating_add(1);
             return UpdateStatus { accepted: false, nis, residual_rad: z, outcome: UpdateOutcome::Gated };
         }
         self.after_rate_gate = false;
+        self.gross_pending = false;
+        self.unconfirmed_steps = 0;
         self.candidate = None;
         // K = [P11; P21] S⁻¹ (6×3), Joseph form (module docs).
         let (dtheta, db) = k.apply(z);
@@ -513,6 +553,22 @@ impl Mekf {
         agrees
     }
 
+    /// (Re)starts the attitude from `q_meas` with the configured prior covariance, then P11 = R (the
+    /// AS sample is good to σ_st, far better than the prior); `keep_bias`: b̂ kept (its covariance
+    /// reopened), else the configured b̂₀.
+    fn restart_from(&mut self, q_meas: &Quat, r_body: &Mat3, keep_bias: bool) {
+        let q = q_meas.normalized().unwrap_or(Quat::IDENTITY);
+        let (b, have_prev, a_prev) = (self.b, self.have_prev, self.a_prev);
+        self.initialize(&q);
+        if keep_bias {
+            self.b = b;
+        }
+        self.have_prev = have_prev;
+        self.a_prev = a_prev;
+        self.rejections = 0;
+        self.p.reset_attitude(r_body);
+    }
+
     /// Attitude-only restart from `q_meas` (module docs, re-acquisition): P11 = R, P12 = 0, b̂ and P22 kept.
     fn reacquire(&mut self, q_meas: &Quat, r_body: &Mat3) {
         self.q = q_meas.normalized().unwrap_or(self.q);
@@ -520,6 +576,8 @@ impl Mekf {
         self.rejections = 0;
         self.after_rate_gate = false;
         self.reacquire_pending = false;
+        self.gross_pending = false;
+        self.unconfirmed_steps = 0;
         self.candidate = None;
     }
 
