@@ -14,7 +14,7 @@ import pytest
 
 #: When set, the rows recorded by passing tests are written there as JSON lines (scripts/faults_table.py).
 FAULTS_ENV = "ASTROSINS_FAULTS_JSON"
-FAULT_PARTS = ("readers and files", "Python API", "Monte Carlo", "kill safety")
+FAULT_PARTS = ("readers and files", "Python API", "Monte Carlo", "kill safety", "estimators")
 _ROWS = pytest.StashKey[list[dict[str, str]]]()
 _PASSED = pytest.StashKey[dict[str, bool]]()
 

@@ -271,7 +271,8 @@ def test_gyro_gaps_are_bridged_and_the_attitude_reacquired(lost: int) -> None:
     star_t = np.where(tel.star.t > tel.gyro.t[k0 - 1], tel.star.t + shift, tel.star.t)
     star = StarData.from_arrays(star_t, tel.star.q)
     assert tel.truth is not None
-    truth = TruthData(np.where(tel.truth.t > tel.gyro.t[k0 - 1], tel.truth.t + shift, tel.truth.t), tel.truth.q, tel.truth.omega)
+    truth_t = np.where(tel.truth.t > tel.gyro.t[k0 - 1], tel.truth.t + shift, tel.truth.t)
+    truth = TruthData(truth_t, tel.truth.q, tel.truth.omega)
     for smooth in (False, True):
         res = bl.run_mekf_detailed(gyro, star, noise=_noise(tel), smooth=smooth, output_period_s=tel.gyro.tq_s)
         assert res.counters["gaps"] == 1 and res.counters["gyro_filled"] == lost

@@ -153,7 +153,9 @@ class MekfConfig:
         if math.isnan(self.max_angular_accel_deg_s2):
             raise ValueError(f"{where}: max_angular_accel_deg_s2 is NaN (≤ 0 disables the spike screen)")
         if not self.gyro_rate_limit_deg_s > 0:
-            raise ValueError(f"{where}: gyro_rate_limit_deg_s = {self.gyro_rate_limit_deg_s!r} must be > 0 (inf: unknown)")
+            raise ValueError(
+                f"{where}: gyro_rate_limit_deg_s = {self.gyro_rate_limit_deg_s!r} must be > 0 (inf: unknown)"
+            )
         if self.output_period_s is not None and not (math.isfinite(self.output_period_s) and self.output_period_s > 0):
             raise ValueError(f"{where}: output_period_s = {self.output_period_s!r} must be > 0")
 

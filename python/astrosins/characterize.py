@@ -395,8 +395,8 @@ def characterize(
             gain = float(np.mean(gains)) if gains else 0.0
             shifted = [h for h in heads if h.time_offset_significant]
             if shifted:
-                w = np.array([1.0 / h.time_offset_sigma_s**2 for h in shifted])
-                offset = float(np.sum(w * np.array([h.time_offset_s for h in shifted])) / np.sum(w))
+                weights = np.array([1.0 / h.time_offset_sigma_s**2 for h in shifted])
+                offset = float(np.sum(weights * np.array([h.time_offset_s for h in shifted])) / np.sum(weights))
                 warnings.append(
                     f"star: the time tags are offset from the gyro clock by {offset * 1e3:+.3g} ms (a sample tagged t "
                     f"holds the attitude of t {'+' if offset >= 0 else '−'} {abs(offset) * 1e3:.3g} ms; from the star "

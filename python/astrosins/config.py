@@ -112,7 +112,8 @@ def noise_from_table(table: dict[str, Any], where: str = "config") -> SensorNois
         v = table["star_time_offset_s"]
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or abs(v) > MAX_TIME_OFFSET_S:
             raise ConfigError(
-                f"{where}: [sensors] star_time_offset_s = {v!r} must be a finite number of seconds, |x| ≤ {MAX_TIME_OFFSET_S:g}"
+                f"{where}: [sensors] star_time_offset_s = {v!r} must be a finite number of seconds, "
+                f"|x| ≤ {MAX_TIME_OFFSET_S:g}"
             )
         offset = float(v)
     heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()

@@ -135,7 +135,9 @@ def run(
     Star time tags not on the gyro clock (tracker exposure instants) are first carried onto it by
     :func:`retime_star`: to the nearest gyro sample for the MEKF and smoother, to the SINS's To grid
     (within Tq/2) for the SINS. ``info``, when given, receives ``"retimed"``: the number of star
-    rows carried (also logged at INFO level)."""
+    rows carried (also logged at INFO level), and ``"counters"``: the estimator's event counters (the
+    SINS's :func:`astrosins.sins.run_sins_with_counters`, the MEKF's and smoother's
+    :attr:`astrosins.baselines.MekfResult.counters`: spikes, saturation, gaps, resets, …)."""
     config = config or EstimatorConfig()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
@@ -157,7 +159,7 @@ def run(
     if info is not None:
         info["retimed"] = n_retimed
     if method == "sins":
-        return sins.run_sins(
+        est, counters = sins.run_sins_with_counters(
             gyro,
             star,
             sins.SinsConfig.from_toml(config.sins),
@@ -165,13 +167,20 @@ def run(
             calibration=calibration,
             initial_quaternion=initial_quaternion,
         )
+        if info is not None:
+            info["counters"] = dict(counters)
+        return est
     if star is None:
         raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
     cfg = _mekf_with_sensor_heads(baselines.MekfConfig.from_toml(config.mekf), config)
     if method == "mekf-gated" and cfg.max_update_rate_deg_s is None:
         cfg = replace(cfg, max_update_rate_deg_s=sins.SinsConfig.from_toml(config.sins).rate_threshold_deg_s)
-    run_fn = baselines.run_smoother if method == "smoother" else baselines.run_mekf
-    return run_fn(gyro, star, cfg, noise=config.noise, calibration=calibration)
+    res = baselines.run_mekf_detailed(
+        gyro, star, cfg, noise=config.noise, calibration=calibration, smooth=method == "smoother"
+    )
+    if info is not None:
+        info["counters"] = dict(res.counters)
+    return res.estimate
 
 
 def _mekf_with_sensor_heads(cfg: Any, config: EstimatorConfig) -> Any:

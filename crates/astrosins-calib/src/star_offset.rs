@@ -13,7 +13,8 @@
 //! `star_noise`, and with them its noise and jitter estimates, are blind to δ.
 //!
 //! **Fit.** Ordinary least squares of the 13 unknowns (δ, b, C) over the 3 rows of every pair of
-//! equally spaced consecutive samples, columns scaled to unit RMS; pairs whose residual is beyond
+//! equally spaced consecutive samples (none near a saturated increment: the track is wrong there),
+//! columns scaled to unit RMS; pairs whose residual is beyond
 //! the 5σ-equivalent χ²(3) bound of the residual covariance are clipped and the fit repeated. The
 //! standard error of δ is the heteroscedasticity- and autocorrelation-consistent sandwich with
 //! Bartlett weights over two lags (Newey & West 1987, Econometrica 55(3); the residuals are MA(1)
@@ -68,7 +69,13 @@ fn rate_at(track: &GyroTrack, t: f64, h: f64) -> Option<Vec3> {
     track.between(t - h, t + h).map(|r| vec3::scale(r.to_rotvec(), 0.5 / h))
 }
 
-fn pairs(track: &GyroTrack, t: &[f64], q: &[Quat], h: f64) -> Vec<Pair> {
+/// True when a time of the sorted `excluded` lies in [a, b].
+fn touches(excluded: &[f64], a: f64, b: f64) -> bool {
+    let i = excluded.partition_point(|x| *x < a);
+    excluded.get(i).is_some_and(|x| *x <= b)
+}
+
+fn pairs(track: &GyroTrack, t: &[f64], q: &[Quat], h: f64, excluded: &[f64]) -> Vec<Pair> {
     let mut out = Vec::new();
     let spacing: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let mut sorted = spacing.clone();
@@ -78,6 +85,10 @@ fn pairs(track: &GyroTrack, t: &[f64], q: &[Quat], h: f64) -> Vec<Pair> {
     for k in 1..t.len() {
         let dt = t[k] - t[k - 1];
         if !(dt > 0.0 && (dt - med).abs() <= SPACING_TOL * med && unit(&q[k]) && unit(&q[k - 1])) {
+            continue;
+        }
+        // A saturated increment in the pair's interval or its rate windows: the track is wrong there.
+        if touches(excluded, t[k - 1] - 2.0 * h, t[k] + 2.0 * h) {
             continue;
         }
         let (Some(r), Some(w0), Some(w1)) =
@@ -124,11 +135,20 @@ fn residual(pair: &Pair, beta: &[f64], scale: &[f64; P]) -> Vec3 {
 }
 
 /// The offset of one head's valid samples `t`, `q` (time order) against the gyro `track`, whose
-/// increments have the period `tq_s`; `star_sigma_rad` the per-axis star σ (relevance test). None
-/// when there are too few usable pairs or the regression is singular (no rate change at all).
+/// increments have the period `tq_s`; `star_sigma_rad` the per-axis star σ (relevance test);
+/// `excluded` the sorted end times of increments the track cannot be trusted over (saturated: no
+/// pair near them is used). None when there are too few usable pairs or the regression is singular
+/// (no rate change at all).
 #[must_use]
-pub fn time_offset(track: &GyroTrack, t: &[f64], q: &[Quat], tq_s: f64, star_sigma_rad: f64) -> Option<OffsetEstimate> {
-    let p = pairs(track, t, q, tq_s);
+pub fn time_offset(
+    track: &GyroTrack,
+    t: &[f64],
+    q: &[Quat],
+    tq_s: f64,
+    star_sigma_rad: f64,
+    excluded: &[f64],
+) -> Option<OffsetEstimate> {
+    let p = pairs(track, t, q, tq_s, excluded);
     if p.len() < 4 * P {
         return None;
     }

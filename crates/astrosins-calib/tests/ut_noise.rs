@@ -249,7 +249,7 @@ fn a_constant_time_tag_offset_is_learned_where_the_rate_changes() {
         [(41, -4e-3, 0.0), (42, 1.5e-3, 0.0), (43, 8e-3, 2e-3), (44, 0.0, 0.0), (45, 0.0, 2e-3)]
     {
         let (track, ts, qs, _) = tagged_pass(jitter, offset, seed);
-        let est = time_offset(&track, &ts, &qs, 1.0 / 32.0, 1.8 * arcsec).expect("offset observable");
+        let est = time_offset(&track, &ts, &qs, 1.0 / 32.0, 1.8 * arcsec, &[]).expect("offset observable");
         assert!(
             (est.offset_s - offset).abs() < Z * est.offset_sigma_s,
             "seed {seed}: {} ± {} vs {offset}",

@@ -160,8 +160,17 @@ fn star_noise<'py>(
     }
     let cal = GyroCalibration { scale_error, misalignment_rad };
     let res = py.detach(|| {
-        let track = GyroTrack::new(&tg, &inc, &cal)?;
-        let tr = second_differences(&track, &ts, &q);
+        // Spikes replaced and the triples near a saturated increment left out (the track is wrong there).
+        let tq = tg.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+        let screened = screen_increments(&tg, &inc, tq);
+        let track = GyroTrack::new(&tg, &screened.dtheta_g_rad, &cal)?;
+        let mut tr = second_differences(&track, &ts, &q);
+        let sat = &screened.saturated_t;
+        tr.retain(|x| {
+            let (a, b) = (x.t_s - x.span_s - 2.0 * tq, x.t_s + x.span_s + 2.0 * tq);
+            let i = sat.partition_point(|s| *s < a);
+            sat.get(i).is_none_or(|s| *s > b)
+        });
         let est = estimate_star_noise(&tr, arw2_rad2_s, arw2_var, quant2_rad2);
         Some((tr, est))
     });
@@ -225,7 +234,7 @@ fn star_time_offset<'py>(
         // Spikes screened first: one in a rate window is a high-leverage point of the regression.
         let screened = screen_increments(&tg, &inc, tq_s);
         let track = GyroTrack::new(&tg, &screened.dtheta_g_rad, &cal)?;
-        time_offset(&track, &ts, &q, tq_s, star_sigma_rad)
+        time_offset(&track, &ts, &q, tq_s, star_sigma_rad, &screened.saturated_t)
     });
     let Some(e) = res else { return Ok(None) };
     let out = PyDict::new(py);
