@@ -354,6 +354,193 @@ mod fuzz {
             }
         }
     }
+
+    /// The fuzzing budget of the structured streams: fixed cases and seed (reproducible in CI), no
+    /// regression files.
+    fn budget(cases: u32) -> ProptestConfig {
+        ProptestConfig {
+            cases,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_215),
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        }
+    }
+
+    /// One event of a stream: mostly regular increments (rate ≤ 6 °/s plus noise), and every fault
+    /// the estimators meet — gaps, time jumps, non-finite and huge increments, spikes, flat tops,
+    /// star samples good, bad, late, early, flipped, non-unit.
+    #[derive(Clone, Debug)]
+    enum Event {
+        Gyro([f64; 3]),
+        Gap(u8),
+        Jump(f64),
+        Bad(f64),
+        Spike(f64),
+        Flat(u8),
+        Star { dt: f64, off: [f64; 3], flip: bool, scale: f64, valid: bool },
+    }
+
+    fn event() -> impl Strategy<Value = Event> {
+        let small = -1e-3..1e-3f64;
+        prop_oneof![
+            8 => proptest::array::uniform3(small.clone()).prop_map(Event::Gyro),
+            1 => (1u8..80).prop_map(Event::Gap),
+            1 => prop_oneof![Just(-5.0), Just(1e6), -1.0..100.0f64].prop_map(Event::Jump),
+            1 => weird().prop_map(Event::Bad),
+            1 => prop_oneof![Just(1000.0), Just(-1e6), 10.0..500.0f64].prop_map(Event::Spike),
+            1 => (1u8..40).prop_map(Event::Flat),
+            3 => (
+                prop_oneof![Just(0.0), -1.0..0.3f64],
+                proptest::array::uniform3(prop_oneof![Just(0.0), -1e-4..1e-4f64, -3.0..3.0f64]),
+                any::<bool>(),
+                prop_oneof![4 => Just(1.0), 1 => weird()],
+                any::<bool>(),
+            )
+                .prop_map(|(dt, off, flip, scale, valid)| Event::Star { dt, off, flip, scale, valid }),
+        ]
+    }
+
+    fn finite3(v: [f64; 3]) -> bool {
+        v.iter().all(|x| x.is_finite())
+    }
+
+    /// Bounded state: finite everywhere, unit attitude, a bias below 1 rad/s (the 0.5 rad increment
+    /// limit over Tq is 16 rad/s; a bias beyond 1 rad/s is no gyro's), σ finite and ≥ 0.
+    fn check_sins_estimate(e: &astrosins_core::sins::SinsEstimate) -> Result<(), TestCaseError> {
+        prop_assert!(e.t_s.is_finite() && e.q_bi.is_finite() && (e.q_bi.norm() - 1.0).abs() < 1e-9, "{e:?}");
+        prop_assert!(finite3(e.omega_b_rad_s) && finite3(e.bias_rad_s), "{e:?}");
+        prop_assert!(e.bias_rad_s.iter().all(|b| b.abs() < 1.0), "{e:?}");
+        prop_assert!(e.attitude_sigma_rad.is_finite() && e.attitude_sigma_rad >= 0.0, "{e:?}");
+        prop_assert!(e.bias_sigma_rad_s.is_finite() && e.bias_sigma_rad_s >= 0.0, "{e:?}");
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(budget(64))]
+        /// Structured fault streams into the SINS, both integrations, both modes, both covariance
+        /// models, with and without a rate limit: no panic, every estimate finite and bounded, the
+        /// counters consistent with what was pushed.
+        #[test]
+        fn fault_streams_keep_the_sins_bounded(
+            events in proptest::collection::vec(event(), 1..600),
+            realtime in any::<bool>(),
+            cubic in any::<bool>(),
+            coupled in any::<bool>(),
+            limit in any::<bool>(),
+            with_q0 in any::<bool>(),
+        ) {
+            use astrosins_core::correct::luenberger::CovarianceModel;
+            let c = SinsConfig {
+                mode: if realtime { Mode::RealTime } else { Mode::Smoothed },
+                // The pasted cubic runs in smoothed mode only.
+                integration: if cubic && !realtime { Integration::PastedCubic } else { Integration::Strapdown },
+                covariance: if coupled { CovarianceModel::Coupled } else { CovarianceModel::PerAxis },
+                gyro_rate_limit_rad_s: if limit { 2.0 * astrosins_core::math::RAD_PER_DEG } else { f64::INFINITY },
+                initial_quaternion: if with_q0 { Some(Quat::IDENTITY) } else { None },
+                ..SinsConfig::default()
+            };
+            let mut s = Sins::new(&c).unwrap();
+            let tq = c.tq_s;
+            let (mut t, mut truth, mut last) = (0.0, Quat::IDENTITY, [1e-4, -2e-4, 5e-5]);
+            let mut pushes = 0u64;
+            for ev in events {
+                match ev {
+                    Event::Gyro(d) => {
+                        t += tq;
+                        last = [1e-4 + d[0] * 0.1, -2e-4 + d[1] * 0.1, 5e-5 + d[2] * 0.1];
+                        truth = truth.mul(&Quat::from_rotvec(last));
+                        let _ = s.push_gyro(t, last);
+                        pushes += 1;
+                    }
+                    Event::Gap(n) => t += f64::from(n) * tq,
+                    Event::Jump(dt) => { t += dt; let _ = s.push_gyro(t, last); pushes += 1; }
+                    Event::Bad(x) => { t += tq; let _ = s.push_gyro(t, [x, last[1], last[2]]); pushes += 1; }
+                    Event::Spike(k) => { t += tq; let _ = s.push_gyro(t, [last[0] * k, last[1], last[2]]); pushes += 1; }
+                    Event::Flat(n) => {
+                        for _ in 0..n {
+                            t += tq;
+                            let _ = s.push_gyro(t, [0.0015, last[1], last[2]]);
+                            pushes += 1;
+                        }
+                    }
+                    Event::Star { dt, off, flip, scale, valid } => {
+                        let q = truth.mul(&Quat::from_rotvec(off));
+                        let q = Quat(q.0.map(|x| x * scale * if flip { -1.0 } else { 1.0 }));
+                        let _ = s.push_star(t + dt, q, valid);
+                    }
+                }
+                while let Some(e) = s.pop_estimate() {
+                    check_sins_estimate(&e)?;
+                }
+                prop_assert!(finite3(s.bias_rad_s()));
+            }
+            s.flush();
+            while let Some(e) = s.pop_estimate() {
+                check_sins_estimate(&e)?;
+            }
+            let k = s.counters();
+            prop_assert!(k.gyro_samples + k.time_errors + k.gyro_dropped <= pushes, "{k:?} of {pushes}");
+        }
+    }
+
+    proptest! {
+        #![proptest_config(budget(64))]
+        /// The same streams into the MEKF (propagate, update, bridge_gap, re-initialisation, both
+        /// strapdown algorithms, with and without the rate gate and a rate limit): no panic, a finite
+        /// unit attitude, a finite symmetric covariance with a non-negative diagonal, a bias below
+        /// 1 rad/s.
+        #[test]
+        fn fault_streams_keep_the_mekf_bounded(
+            events in proptest::collection::vec(event(), 1..600),
+            two_sample in any::<bool>(),
+            gated in any::<bool>(),
+            limit in any::<bool>(),
+            tag in prop_oneof![Just(0.0), 0.0..0.01f64],
+        ) {
+            use astrosins_core::correct::mekf::{Mekf, MekfConfig};
+            use astrosins_core::integrate::strapdown::Algorithm;
+            let c = MekfConfig {
+                integration: if two_sample { Algorithm::TwoSample } else { Algorithm::Causal },
+                max_update_rate_rad_s: if gated { 0.5 * astrosins_core::math::RAD_PER_DEG } else { f64::INFINITY },
+                gyro_rate_limit_rad_s: if limit { 2.0 * astrosins_core::math::RAD_PER_DEG } else { f64::INFINITY },
+                star_time_sigma_s: tag,
+                ..MekfConfig::paper_default()
+            };
+            let mut f = Mekf::new(&c).unwrap();
+            let mut truth = Quat::IDENTITY;
+            let mut last = [1e-4, -2e-4, 5e-5];
+            for ev in events {
+                match ev {
+                    Event::Gyro(d) => {
+                        last = [1e-4 + d[0] * 0.1, -2e-4 + d[1] * 0.1, 5e-5 + d[2] * 0.1];
+                        truth = truth.mul(&Quat::from_rotvec(last));
+                        let _ = f.propagate(last);
+                    }
+                    Event::Gap(n) => f.bridge_gap(u64::from(n)),
+                    Event::Jump(dt) => f.bridge_gap(if dt > 0.0 { (dt * 32.0) as u64 } else { 0 }),
+                    Event::Bad(x) => { let _ = f.propagate([x, last[1], last[2]]); }
+                    Event::Spike(k) => { let _ = f.propagate([last[0] * k, last[1], last[2]]); }
+                    Event::Flat(n) => for _ in 0..n { let _ = f.propagate([0.0015, last[1], last[2]]); },
+                    Event::Star { off, flip, scale, valid, .. } => {
+                        let q = truth.mul(&Quat::from_rotvec(off));
+                        let q = Quat(q.0.map(|x| x * scale * if flip { -1.0 } else { 1.0 }));
+                        if valid { let _ = f.update_default(&q); } else { let _ = f.initialize(&q); }
+                    }
+                }
+                let st = f.state();
+                prop_assert!(st.q_bi.is_finite() && (st.q_bi.norm() - 1.0).abs() < 1e-9, "{st:?}");
+                prop_assert!(finite3(st.bias_rad_s) && st.bias_rad_s.iter().all(|b| b.abs() < 1.0), "{st:?}");
+                prop_assert!(finite3(st.omega_b_rad_s), "{st:?}");
+                for i in 0..6 {
+                    prop_assert!(st.p[i][i].is_finite() && st.p[i][i] >= 0.0, "P[{i}][{i}] {st:?}");
+                    for j in 0..6 {
+                        let (a, b) = (st.p[i][j], st.p[j][i]);
+                        prop_assert!(a.is_finite() && (a - b).abs() <= 1e-9 * (a.abs() + b.abs() + 1e-30), "P {st:?}");
+                    }
+                }
+            }
+        }
+    }
 }
 
 #[test]
