@@ -10,7 +10,7 @@ exit code other than 0 and 2, a refusal longer than one line, a run past the tim
 behind). The goal is zero in the last two columns.
 
     python scripts/fault_campaign.py                       # 3 scenarios × 2 seeds, 2 workers
-    python scripts/fault_campaign.py --seeds 1,2,3 --workers 2 --markdown   # the docs table
+    python scripts/fault_campaign.py --write-doc           # and the tables into docs/faults.md
 """
 
 from __future__ import annotations
@@ -222,7 +222,8 @@ def main() -> int:
     ap.add_argument("--methods", default=",".join((*fi.ESTIMATORS, "calibrate")))
     ap.add_argument("--faults", default="", help="comma-separated fault names (default: all)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--markdown", action="store_true", help="print the tables for docs/faults.md")
+    ap.add_argument("--markdown", action="store_true", help="print only the tables and the wrong or broken runs")
+    ap.add_argument("--write-doc", action="store_true", help="write the tables into docs/faults.md (campaign markers)")
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it (default: a temporary one)")
     args = ap.parse_args()
     methods = args.methods.split(",")
@@ -247,12 +248,30 @@ def main() -> int:
     for o in degraded if not args.markdown else []:
         print(f"degraded: {o.method} {o.scenario} s{o.seed} {o.fault}: {o.detail}")
     seconds = sorted(o.seconds for o in outcomes)
-    print(
-        f"{len(outcomes)} runs on {len(passes)} passes in {wall:.0f} s "
-        f"(a run: median {seconds[len(seconds) // 2]:.1f} s, longest {seconds[-1]:.1f} s); "
-        f"{os.cpu_count()} CPUs, {args.workers} workers"
+    summary = (
+        f"{len(outcomes)} runs on {len(passes)} passes ({args.scenarios} × seeds {args.seeds}) in {wall:.0f} s "
+        f"(a run: median {seconds[len(seconds) // 2]:.1f} s, longest {seconds[-1]:.1f} s; "
+        f"{os.cpu_count()} CPUs, {args.workers} workers)"
     )
+    print(summary)
+    if args.write_doc:
+        write_doc(by_method, by_fault, summary, [o for o in outcomes if o.verdict == "degraded"])
     return 1 if bad else 0
+
+
+def write_doc(by_method: str, by_fault: str, summary: str, degraded: list[Outcome]) -> None:
+    """The tables between the campaign markers of docs/faults.md."""
+    doc = ROOT / "docs" / "faults.md"
+    text = doc.read_text(encoding="utf-8")
+    kinds = Counter(f"{o.fault} ({o.method})" for o in degraded)
+    listing = "; ".join(f"{k} × {n}" for k, n in sorted(kinds.items()))
+    body = f"{by_method}\n{by_fault}\n{summary}. Degraded: {listing or 'none'}.\n"
+    new, n = re.subn(
+        r"(<!-- campaign -->\n).*?(<!-- /campaign -->)", lambda m: m.group(1) + body + m.group(2), text, flags=re.S
+    )
+    if n != 1:
+        raise SystemExit("fault_campaign: docs/faults.md has no <!-- campaign --> markers")
+    doc.write_text(new, encoding="utf-8")
 
 
 if __name__ == "__main__":

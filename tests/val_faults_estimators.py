@@ -15,6 +15,7 @@ scripts/fault_campaign.py and the last test here.
 from __future__ import annotations
 
 import functools
+import math
 import statistics
 import zlib
 from dataclasses import dataclass, replace
@@ -37,6 +38,9 @@ from conftest import FaultRow
 pytestmark = pytest.mark.slow
 
 PART = "estimators"
+#: A learned time-tag jitter or offset within 10 % of the truth (measured within 3–5 %: the fits'
+#: standard errors, ≈ 0.05–0.17 ms, and their first-order approximations).
+TAG_LEARNED_REL_TOL = 0.10
 SCENARIOS = ("paper", "agile", "agile-jitter")
 SEEDS = (1, 2)
 
@@ -63,10 +67,16 @@ class Run:
     verdict: str
     misses: tuple[str, ...]
     reference: fi.Figures
+    #: What characterize learned of the star time tags [s] (jitter σ_t, constant offset).
+    learned_tag_s: tuple[float, float] = (0.0, 0.0)
+
+
+LEARNED: dict[int, tuple[float, float]] = {}
 
 
 def _estimate(method: str, tel: Telemetry, f: fi.Faulted, cal: Calibration) -> tuple[fi.Figures, list[str], dict]:
     learned = ch.characterize(f.gyro, f.star)
+    LEARNED[id(f)] = (learned.noise.star_time_sigma_s, learned.noise.star_time_offset_s)
     conf = EstimatorConfig(noise=learned.noise, sins=f.tables.get("sins", {}), mekf=f.tables.get("mekf", {}))
     info: dict = {}
     est = estimate.run(
@@ -101,7 +111,9 @@ def runs(name: str) -> tuple[Run, ...]:
                 ref = reference(scenario, seed, method, f.reference_from_s)
                 misses = fi.within(figs, ref)
                 v = fi.verdict(misses, warnings, fault)
-                out.append(Run(method, scenario, seed, figs, tuple(warnings), counters, v, tuple(misses), ref))
+                out.append(
+                    Run(method, scenario, seed, figs, tuple(warnings), counters, v, tuple(misses), ref, LEARNED[id(f)])
+                )
     return tuple(out)
 
 
@@ -284,21 +296,26 @@ def test_gyro_gap_long(fault_row: FaultRow) -> None:
     _gap(fault_row, "gyro gap (long)")
 
 
+def _learned(rs: tuple[Run, ...], i: int) -> str:
+    vals = [1e3 * r.learned_tag_s[i] for r in rs]
+    return f"{min(vals):.2f}–{max(vals):.2f} ms"
+
+
 def test_star_time_tag_jitter(fault_row: FaultRow) -> None:
     rs = runs("star time-tag jitter")
     assert_never_wrong(rs, fi.FAULTS_BY_NAME["star time-tag jitter"])
     # Learned by characterize (σ_t of a uniform ±5 ms is 2.89 ms), warned, and in the star noise.
+    sigma_t = fi.TAG_JITTER_S / math.sqrt(3.0)
     for r in rs:
         assert any("time tags jitter" in w for w in r.warnings), r.warnings
+        assert abs(r.learned_tag_s[0] - sigma_t) < TAG_LEARNED_REL_TOL * sigma_t, r.learned_tag_s
     record(
         fault_row,
         "star time-tag jitter",
-        (
-            "characterize: the star residuals along the body rate grow as |ω|·σ_t (σ_t learned, warning); R "
-            "+ σ_t² ω̂ω̂ᵀ in every estimator"
-        ),
+        f"characterize: the star residuals along the body rate grow as |ω|·σ_t (σ_t learned {_learned(rs, 0)}, "
+        f"truth {1e3 * sigma_t:.2f} ms; warning); R + σ_t² ω̂ω̂ᵀ in every estimator",
         rs,
-        "the information is lost: degraded runs are warned",
+        "the information is lost: the degraded runs are warned",
     )
 
 
@@ -307,13 +324,12 @@ def test_star_time_tag_offset(fault_row: FaultRow) -> None:
     assert_never_wrong(rs, fi.FAULTS_BY_NAME["star time-tag offset"])
     for r in rs:
         assert any("offset from the gyro clock" in w for w in r.warnings), r.warnings
+        assert abs(r.learned_tag_s[1] - fi.TAG_OFFSET_S) < TAG_LEARNED_REL_TOL * fi.TAG_OFFSET_S, r.learned_tag_s
     record(
         fault_row,
         "star time-tag offset",
-        (
-            "characterize and calibrate: residual first differences against the rate change (offset learned, "
-            "warning); added to the tags"
-        ),
+        f"characterize and calibrate: residual first differences against the rate change (offset learned "
+        f"{_learned(rs, 1)}, truth {1e3 * fi.TAG_OFFSET_S:g} ms; warning); added to the tags",
         rs,
     )
 

@@ -222,13 +222,18 @@ def calibrate(
     stats["config"] = asdict(cfg)
     stats["outliers_rejected"] = len(rep["rates"]["rejected_t"])
     stats["outlier_times_s"] = [float(t) for t in rep["rates"]["rejected_t"]]
-    for key in ("gyro_spikes", "gyro_saturated", "saturated_excluded"):
+    for key in ("gyro_spikes", "gyro_saturated", "saturated_excluded", "star_jumps", "jump_excluded"):
         stats[key] = int(rep["rates"][key])
     stats["star_time_offset_s"] = float(offset["offset_s"]) if offset is not None and offset["significant"] else 0.0
     if stats["saturated_excluded"]:
         warnings.append(
             f"{stats['gyro_saturated']} saturated gyro increments: {stats['saturated_excluded']} rate samples "
             "around them left out (the fast motion there is not measured); m and Δ are less accurate"
+        )
+    if stats["star_jumps"]:
+        warnings.append(
+            f"{stats['star_jumps']} jumps of the star attitude against the gyro (misidentified samples or gross "
+            f"outliers): {stats['jump_excluded']} rate samples around them left out"
         )
     if stats["gyro_spikes"]:
         warnings.append(f"{stats['gyro_spikes']} gyro spikes replaced by the line through their neighbours")

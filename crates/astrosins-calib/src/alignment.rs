@@ -322,6 +322,9 @@ pub struct CalibrationReport {
     pub gyro_spikes: usize,
     pub gyro_saturated: usize,
     pub saturated_excluded: usize,
+    /// Star jumps against the gyro ([`screening::star_jumps`]) and the rate samples left out for one.
+    pub star_jumps: usize,
+    pub jump_excluded: usize,
 }
 
 /// Per-sample weights 1/σ̂_k² from the local robust scale of the residuals against the rigid model
@@ -421,6 +424,8 @@ pub fn calibrate(
     let all_rates = extract_rates(gyro_t, &screened.dtheta_g_rad, star_t, star_q, star_valid, cfg)?;
     let half_span = cfg.sg_half_window as f64 * all_rates.to_s;
     let (all_rates, saturated_excluded) = screening::without_saturation(&all_rates, &screened.saturated_t, half_span);
+    let jumps = screening::star_jumps(gyro_t, &screened.dtheta_g_rad, star_t, star_q, star_valid);
+    let (all_rates, jump_excluded) = screening::without_saturation(&all_rates, &jumps, half_span);
     let run = |rates: &RateSeries| {
         let paper = paper_estimate(rates, cfg);
         let joint = joint_estimate(rates, cfg);
@@ -464,5 +469,7 @@ pub fn calibrate(
         gyro_spikes: screened.spikes,
         gyro_saturated: screened.saturated_t.len(),
         saturated_excluded,
+        star_jumps: jumps.len(),
+        jump_excluded,
     })
 }

@@ -163,6 +163,8 @@ fn calibrate_gyro<'py>(
     rates.set_item("gyro_spikes", report.gyro_spikes)?;
     rates.set_item("gyro_saturated", report.gyro_saturated)?;
     rates.set_item("saturated_excluded", report.saturated_excluded)?;
+    rates.set_item("star_jumps", report.star_jumps)?;
+    rates.set_item("jump_excluded", report.jump_excluded)?;
     out.set_item("rates", rates)?;
     let o = &report.observability;
     let obs = PyDict::new(py);

@@ -8,6 +8,12 @@
 //!   every AS-instant rate sample whose Savitzky–Golay window (±h AS periods) holds a saturated
 //!   increment is left out of the fit (else a clipped 5 °/s slew reads as a 30 % scale error).
 //!
+//! * **Star jumps** (a misidentified stretch, a gross outlier): a rate sample whose window holds a
+//!   step of the star attitude against the gyro — the residual of consecutive samples beyond
+//!   [`JUMP_FACTOR`] × its median and [`JUMP_MIN_RAD`] — is left out too (a 20° step in a window reads
+//!   as a 100 °/s rate and no least squares survives it). A constant wrong attitude over a stretch does
+//!   not matter otherwise: the rates come from rotations within each window.
+//!
 //! The screen needs the increment noise: it is estimated from the data, `σ_i = 1.4826 ·
 //! median|i_{s+1} − 2i_s + i_{s−1}| / √6` over the axes (the second difference of white increments
 //! has variance 6σ_i²; the motion's share, ω̈·Tq³, is far below it), so flat tops are recognised on any
@@ -15,11 +21,18 @@
 //! ([`astrosins_core::screen::DEFAULT_MAX_ANGULAR_ACCEL_RAD_S2`]); the rate limit is not known here.
 
 use super::RateSeries;
-use astrosins_core::math::Vec3;
+use crate::star_noise::GyroTrack;
+use astrosins_core::calibration::GyroCalibration;
+use astrosins_core::math::{Quat, Vec3};
 use astrosins_core::screen::{config_for, Screen, DEFAULT_MAX_ANGULAR_ACCEL_RAD_S2};
 
 /// MAD → σ for Gaussian data.
 const MAD_TO_SIGMA: f64 = 1.4826;
+/// A star residual beyond this multiple of the median residual is a jump …
+pub const JUMP_FACTOR: f64 = 50.0;
+/// … if also beyond this [rad] (20″: far above any tracker's noise over one period, far below a
+/// misidentification).
+pub const JUMP_MIN_RAD: f64 = 1e-4;
 
 /// What the screen did to a pass.
 #[derive(Clone, Debug, PartialEq)]
@@ -88,4 +101,31 @@ pub fn without_saturation(rates: &RateSeries, saturated_t: &[f64], half_span_s: 
         }
     }
     (keep, dropped)
+}
+
+/// The instants (midpoints of consecutive valid samples) where the star attitude jumps against the
+/// gyro-propagated rotation (module doc), for the `dtheta_g_rad` already screened.
+#[must_use]
+pub fn star_jumps(
+    gyro_t: &[f64],
+    dtheta_g_rad: &[Vec3],
+    star_t: &[f64],
+    star_q: &[Quat],
+    valid: Option<&[bool]>,
+) -> Vec<f64> {
+    let Some(track) = GyroTrack::new(gyro_t, dtheta_g_rad, &GyroCalibration::IDENTITY) else { return vec![] };
+    let idx: Vec<usize> = (0..star_t.len().min(star_q.len()))
+        .filter(|&i| valid.is_none_or(|v| v.get(i).copied().unwrap_or(false)) && star_q[i].is_finite())
+        .collect();
+    let mut pairs = Vec::with_capacity(idx.len());
+    for w in idx.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if let Some(r) = track.between(star_t[a], star_t[b]) {
+            let e = star_q[a].mul(&r).conj_mul(&star_q[b]).canonical().to_rotvec();
+            pairs.push((0.5 * (star_t[a] + star_t[b]), astrosins_core::math::vec3::norm(e)));
+        }
+    }
+    let med = median(pairs.iter().map(|p| p.1).collect());
+    let bound = (JUMP_FACTOR * med).max(JUMP_MIN_RAD);
+    pairs.into_iter().filter(|p| p.1 > bound).map(|p| p.0).collect()
 }
