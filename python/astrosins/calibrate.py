@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import _native, attitude
+from astrosins import _native, attitude, timetags
 from astrosins.io import TelemetryError, atomic_path, check_input_file, read_text
 from astrosins.telemetry import Calibration, GyroData, StarData
 from astrosins.units import ARCSEC_PER_RAD, RAD_PER_DEG
@@ -190,7 +190,7 @@ def calibrate(
     _single_stream(star)
     _check_no_gap(gyro)
     warnings: list[str] = []
-    offset = star_time_offset(gyro, star)
+    offset = timetags.star_time_offset(gyro, star)
     if offset is not None and offset["significant"]:
         # The AS rates would lag the gyro's by it: ω(t + δ) − ω(t) ≈ ω̇δ reads as misalignment.
         star = star.shifted(float(offset["offset_s"]))
@@ -240,29 +240,6 @@ def calibrate(
     stats["warnings"] = warnings
     d = chosen["misalignment_rad"]
     return Calibration(float(chosen["scale_error"]), (float(d[0]), float(d[1]), float(d[2])), stats)
-
-
-def star_time_offset(gyro: GyroData, star: StarData) -> dict[str, Any] | None:
-    """The constant offset of the star time tags from the gyro clock (``star_offset.rs``: ``offset_s``
-    to add to the tags, ``offset_sigma_s``, ``significant``), or None when the data cannot tell."""
-    valid = np.asarray(star.valid, dtype=bool) & np.isfinite(star.t)
-    t = np.asarray(star.t, dtype=np.float64)[valid]
-    order = np.argsort(t, kind="stable")
-    q = np.asarray(star.q, dtype=np.float64)[valid][order]
-    if len(t) < 3 or len(gyro) < 2:
-        return None
-    out = _native.star_time_offset(
-        np.ascontiguousarray(gyro.t, dtype=np.float64),
-        np.ascontiguousarray(gyro.dtheta, dtype=np.float64),
-        np.ascontiguousarray(t[order]),
-        np.ascontiguousarray(q),
-        scale_error=0.0,
-        misalignment_rad=[0.0, 0.0, 0.0],
-        tq_s=float(gyro.tq_s),
-        # Any significant offset matters here (it reads as misalignment): no relevance threshold.
-        star_sigma_rad=0.0,
-    )
-    return None if out is None else dict(out)
 
 
 def misalignment_quaternion(cal: Calibration) -> np.ndarray:

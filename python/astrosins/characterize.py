@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from astrosins import _native
+from astrosins import _native, timetags
 from astrosins.telemetry import F64, Calibration, GyroData, SensorNoise, StarData, Telemetry
 
 log = logging.getLogger(__name__)
@@ -303,16 +303,7 @@ def characterize_star(
         )
         axes = np.asarray(r["principal_axes"])
         sigma_axis = math.sqrt(max(float(np.trace(np.asarray(r["cov_rad2"]))), 0.0) / 3.0)
-        off = _native.star_time_offset(
-            np.ascontiguousarray(gyro.t, dtype=np.float64),
-            np.ascontiguousarray(gyro.dtheta, dtype=np.float64),
-            np.ascontiguousarray(t[order]),
-            np.ascontiguousarray(np.asarray(star.q, dtype=np.float64)[rows][order]),
-            scale_error=cal.scale_error,
-            misalignment_rad=[float(x) for x in cal.misalignment_rad],
-            tq_s=float(gyro.tq_s),
-            star_sigma_rad=sigma_axis,
-        )
+        off = timetags.offset_of(gyro, t[order], np.asarray(star.q, dtype=np.float64)[rows][order], cal, sigma_axis)
         offset = (0.0, math.inf, False) if off is None else (off["offset_s"], off["offset_sigma_s"], off["significant"])
         out.append(
             HeadCharacterization(
@@ -393,25 +384,8 @@ def characterize(
             star_noise = math.sqrt(float(np.mean([h.sigma_per_axis_rad**2 for h in heads])))
             gains = [h.rate_gain_per_deg_s for h in heads if h.rate_gain_significant]
             gain = float(np.mean(gains)) if gains else 0.0
-            shifted = [h for h in heads if h.time_offset_significant]
-            if shifted:
-                weights = np.array([1.0 / h.time_offset_sigma_s**2 for h in shifted])
-                offset = float(np.sum(weights * np.array([h.time_offset_s for h in shifted])) / np.sum(weights))
-                warnings.append(
-                    f"star: the time tags are offset from the gyro clock by {offset * 1e3:+.3g} ms (a sample tagged t "
-                    f"holds the attitude of t {'+' if offset >= 0 else '−'} {abs(offset) * 1e3:.3g} ms; from the star "
-                    "residuals where the body rate changes): the estimators add it to the tags — check the "
-                    "tracker's time stamping"
-                )
-            jitter = [h for h in heads if h.time_sigma_significant]
-            if jitter:
-                tag = float(np.mean([h.time_sigma_s for h in jitter]))
-                warnings.append(
-                    f"star: the time tags jitter by σ_t ≈ {tag * 1e3:.3g} ms (the star residuals along the body "
-                    f"rate grow as |ω|·σ_t, head{'s' if len(jitter) > 1 else ''} "
-                    f"{', '.join(str(h.head) for h in jitter)}): modelled as star noise; the attitude on fast "
-                    "motion is worse than the tracker's own noise allows — check the tracker's time stamping"
-                )
+            tag, offset, tag_warnings = timetags.findings(heads)
+            warnings += tag_warnings
     per_head = tuple(
         (h.head, h.q_bh, tuple(float(s) / RAD_PER_ARCSEC for s in h.principal_sigma_rad)) for h in heads if h.head >= 0
     )

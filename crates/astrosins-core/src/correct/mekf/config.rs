@@ -1,9 +1,9 @@
 //! The MEKF's configuration (SI units, defaults, validation) and the vocabulary of its outcomes:
-//! what became of each gyro and AS sample, and the counters of them.
+//! what became of each gyro and AS sample, the counters of them, the filter's snapshot.
 
 use crate::calibration::GyroCalibration;
 use crate::integrate::strapdown::Algorithm;
-use crate::math::{vec3, Vec3};
+use crate::math::{vec3, Mat6, Quat, Vec3};
 
 /// Chi-square(3) quantile at 99.9 % (the default NIS gate): `scipy.stats.chi2.ppf(0.999, 3)` = 16.266.
 pub const CHI2_3DOF_999: f64 = 16.266_236_196_238_1;
@@ -239,4 +239,26 @@ impl MekfCounters {
         };
         *c = c.saturating_add(1);
     }
+}
+
+/// Result of [`super::Mekf::update`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateStatus {
+    /// True when the sample was used in a Kalman update.
+    pub accepted: bool,
+    /// Normalised innovation squared `zᵀ S⁻¹ z` (NaN when not computed).
+    pub nis: f64,
+    /// Residual z = 2 vect(Λ̂̃ ∘ Λ_m) before the update [rad, body axes] (zero when not computed).
+    pub residual_rad: Vec3,
+    pub outcome: UpdateOutcome,
+}
+
+/// A snapshot of the filter: Λ̂, b̂ [rad/s], P (error state δθ, δb) and ω̂ [rad/s].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MekfState {
+    pub q_bi: Quat,
+    pub bias_rad_s: Vec3,
+    pub p: Mat6,
+    /// Rate estimate at the last gyro time tag (body axes).
+    pub omega_b_rad_s: Vec3,
 }

@@ -101,8 +101,8 @@ use crate::screen::Screen;
 mod config;
 
 pub use config::{
-    MekfConfig, MekfConfigError, MekfCounters, PropagateStatus, UpdateOutcome, CHI2_3DOF_99, CHI2_3DOF_999,
-    MAX_INCREMENT_RAD, UNIT_NORM_TOL,
+    MekfConfig, MekfConfigError, MekfCounters, MekfState, PropagateStatus, UpdateOutcome, UpdateStatus, CHI2_3DOF_99,
+    CHI2_3DOF_999, MAX_INCREMENT_RAD, UNIT_NORM_TOL,
 };
 
 /// A rejected sample is a gross disagreement beyond this multiple of the gate in σ of its own AS
@@ -118,28 +118,6 @@ pub const MAX_GAP_FILL: u64 = 64;
 const STRAPDOWN_WINDOW: usize = 6;
 const _: () =
     assert!(STRAPDOWN_WINDOW >= Algorithm::Causal.window() && STRAPDOWN_WINDOW >= Algorithm::TwoSample.window());
-
-/// Result of [`Mekf::update`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct UpdateStatus {
-    /// True when the sample was used in a Kalman update.
-    pub accepted: bool,
-    /// Normalised innovation squared `zᵀ S⁻¹ z` (NaN when not computed).
-    pub nis: f64,
-    /// Residual z = 2 vect(Λ̂̃ ∘ Λ_m) before the update [rad, body axes] (zero when not computed).
-    pub residual_rad: Vec3,
-    pub outcome: UpdateOutcome,
-}
-
-/// A snapshot of the filter: Λ̂, b̂ [rad/s], P (error state δθ, δb) and ω̂ [rad/s].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MekfState {
-    pub q_bi: Quat,
-    pub bias_rad_s: Vec3,
-    pub p: Mat6,
-    /// Rate estimate at the last gyro time tag (body axes).
-    pub omega_b_rad_s: Vec3,
-}
 
 /// The MEKF. Create with [`Mekf::new`]; feed [`Mekf::propagate`] every gyro increment and
 /// [`Mekf::update`] (or [`Mekf::update_default`]) every AS quaternion, in time order.
