@@ -85,7 +85,13 @@ impl<T: Copy, const N: usize> Ring<T, N> {
     }
 
     fn slot(&self, i: usize) -> usize {
-        (self.head + i) % self.cap
+        // head < cap and i < cap: one conditional subtraction instead of a division.
+        let j = self.head + i;
+        if j >= self.cap {
+            j - self.cap
+        } else {
+            j
+        }
     }
 
     /// Appends `x`; when full the *oldest* element is dropped, counted, and returned.
@@ -121,7 +127,7 @@ impl<T: Copy, const N: usize> Ring<T, N> {
             return None;
         }
         let x = self.buf.get_mut(self.head).and_then(Option::take);
-        self.head = (self.head + 1) % self.cap;
+        self.head = if self.head + 1 == self.cap { 0 } else { self.head + 1 };
         self.len -= 1;
         x
     }

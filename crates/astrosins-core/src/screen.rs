@@ -8,7 +8,8 @@
 //! angular acceleration α_max in one step, the local spread of the increments (robust: median
 //! absolute deviation, scaled to σ for Gaussian data), and six times the increment noise σ_i. A spike
 //! is replaced by the median (the motion of its neighbours) and counted; the window keeps the
-//! replacement, so a burst of up to half the window is caught too.
+//! replacement, so a burst of up to half the window is caught too. An increment within the physical
+//! bound of the previous accepted one is never a spike (the fast path: no median is formed).
 //!
 //! **Saturation** (a rate beyond the gyro's range): the gyro outputs its limit, so the increments of
 //! that axis are flat-topped. Detected when an increment reaches the configured rate limit (×0.999), or
@@ -111,6 +112,13 @@ impl Screen {
             return None;
         }
         let physical = c.max_angular_accel_rad_s2 * c.tq_s * c.tq_s + NOISE_K * c.increment_sigma_rad;
+        // Fast path: an increment within the physical bound of the previous accepted one is no spike
+        // (and a real step of the rate that far from the window's median is not flagged either).
+        if let Some(prev) = self.recent.get(self.recent.len() - 1) {
+            if x.iter().zip(prev.iter()).all(|(a, b)| (a - b).abs() <= physical) {
+                return None;
+            }
+        }
         let mut med = [0.0; 3];
         let mut spike = false;
         for axis in 0..3 {

@@ -64,9 +64,15 @@ pub fn phi12(omega_b_rad_s: Vec3, dt_s: f64) -> Mat3 {
         let theta = w * dt_s;
         ((1.0 - libm::cos(theta)) / w2, (theta - libm::sin(theta)) / (w2 * w))
     };
-    let s = mat3::skew(omega_b_rad_s);
-    let s2 = mat3::mul(&s, &s);
-    mat3::add(&mat3::add(&mat3::scale(&mat3::IDENTITY, dt_s), &mat3::scale(&s, -c1)), &mat3::scale(&s2, c2))
+    // I T − c1 [ω×] + c2 [ω×]², with [ω×]² = ω ωᵀ − |ω|² I: (T − c2|ω|²) I − c1 [ω×] + c2 ω ωᵀ.
+    let w = omega_b_rad_s;
+    let d = dt_s - c2 * w2;
+    let (x, y, z) = (w[0], w[1], w[2]);
+    [
+        [d + c2 * x * x, c1 * z + c2 * x * y, -c1 * y + c2 * x * z],
+        [-c1 * z + c2 * y * x, d + c2 * y * y, c1 * x + c2 * y * z],
+        [c1 * y + c2 * z * x, -c1 * x + c2 * z * y, d + c2 * z * z],
+    ]
 }
 
 /// The blocks (A, B) of a transition Φ = [[A, B], [0, I]].
@@ -128,10 +134,6 @@ fn sym(a: &Mat3) -> Mat3 {
 
 fn msub(a: &Mat3, b: &Mat3) -> Mat3 {
     mat3::add(a, &mat3::scale(b, -1.0))
-}
-
-fn add_diag(a: &Mat3, x: f64) -> Mat3 {
-    mat3::add(a, &mat3::scale(&mat3::IDENTITY, x))
 }
 
 /// The covariance of the error state, as its blocks P11 (attitude), P12 (attitude–bias), P22 (bias).
@@ -198,18 +200,45 @@ impl ErrorState {
     }
 
     /// `P ← Φ P Φᵀ + Q` (module docs).
+    // Index loops over fixed 3×3 blocks: structurally in bounds, and the form the compiler unrolls.
+    #[allow(clippy::needless_range_loop)]
     pub fn propagate(&mut self, phi: &Transition, noise: &ProcessNoise, dt_s: f64) {
         let (a, b) = (&phi.a, &phi.b);
-        let p21 = mat3::transpose(&self.p12);
-        // Φ P Φᵀ by blocks: M = A P11 + B P21, N = A P12 + B P22;
-        // (ΦPΦᵀ)11 = M Aᵀ + N Bᵀ, (ΦPΦᵀ)12 = N, (ΦPΦᵀ)22 = P22.
-        let m = mat3::add(&mat3::mul(a, &self.p11), &mat3::mul(b, &p21));
-        let n = mat3::add(&mat3::mul(a, &self.p12), &mat3::mul(b, &self.p22));
-        let n11 = mat3::add(&mat3::mul(&m, &mat3::transpose(a)), &mat3::mul(&n, &mat3::transpose(b)));
+        let (p11, p12, p22) = (&self.p11, &self.p12, &self.p22);
+        // Φ P Φᵀ by blocks (P21 = P12ᵀ): M = A P11 + B P21, N = A P12 + B P22;
+        // (ΦPΦᵀ)11 = M Aᵀ + N Bᵀ (symmetric: upper triangle, mirrored), (ΦPΦᵀ)12 = N, (ΦPΦᵀ)22 = P22.
+        let mut m = [[0.0; 3]; 3];
+        let mut n = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                let (mut sm, mut sn) = (0.0, 0.0);
+                for k in 0..3 {
+                    sm += a[i][k] * p11[k][j] + b[i][k] * p12[j][k];
+                    sn += a[i][k] * p12[k][j] + b[i][k] * p22[k][j];
+                }
+                m[i][j] = sm;
+                n[i][j] = sn;
+            }
+        }
         let (q11, q12, q22) = noise.q_diagonal(dt_s);
-        self.p11 = sym(&add_diag(&n11, q11));
-        self.p12 = add_diag(&n, q12);
-        self.p22 = sym(&add_diag(&self.p22, q22));
+        let mut n11 = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in i..3 {
+                let mut s = 0.0;
+                for k in 0..3 {
+                    s += m[i][k] * a[j][k] + n[i][k] * b[j][k];
+                }
+                n11[i][j] = s;
+                n11[j][i] = s;
+            }
+            n11[i][i] += q11;
+            n[i][i] += q12;
+        }
+        self.p11 = n11;
+        self.p12 = n;
+        for i in 0..3 {
+            self.p22[i][i] += q22;
+        }
     }
 
     /// Propagation without the body rotation (A = I, B = I dt): the per-axis model.

@@ -62,7 +62,7 @@
 
 use crate::calibration::{GyroCalibration, IncrementCorrector};
 use crate::correct::error_state::{ErrorState, ProcessNoise, Transition};
-use crate::integrate::strapdown::Algorithm;
+use crate::integrate::strapdown::{self, Algorithm};
 use crate::math::{error_vector, mat3, vec3, Mat3, Mat6, Quat, Vec3};
 use crate::ring::Ring;
 
@@ -422,7 +422,7 @@ impl Mekf {
             return PropagateStatus::NotInitialized;
         }
         let phi = if self.cfg.coning_correction { self.strapdown_rotation(a) } else { a };
-        let dq = Quat::from_rotvec(phi);
+        let dq = strapdown::quat_of_rotvec(phi);
         self.q = self.q.mul(&dq).normalized().unwrap_or(self.q);
         // Rate at the end of the interval: the interval mean a/Tq is the rate at mid-interval;
         // extrapolate half a step with the difference of the last two means (second order).
@@ -448,13 +448,13 @@ impl Mekf {
         let alg = self.cfg.integration;
         let n = alg.window();
         let tq = self.cfg.tq_s;
-        let mut w = [[0.0; 3]; STRAPDOWN_WINDOW];
+        let mut w = [[0.0; 3]; strapdown::MAX_WINDOW];
         let held = self.recent.len();
         for (k, slot) in w.iter_mut().enumerate().take(n) {
             let j = (k + held).saturating_sub(n);
             *slot = self.recent.get(j).map_or(a, |i| vec3::axpy(*i, tq, self.b));
         }
-        w.get(..n).and_then(|win| alg.step(win)).map_or(a, |st| st.rotation_vector())
+        alg.rotation_vector(&w)
     }
 
     /// The transition matrix Φ of the last [`Mekf::propagate`] (identity before the first).

@@ -110,16 +110,32 @@ impl Algorithm {
         }
         let mut w = [vec3::ZERO; MAX_WINDOW];
         w[..n].copy_from_slice(window);
-        let theta = w[self.past()];
-        let mut phi = vec3::add(theta, second_order(self.pairs(), &w));
-        if self != Algorithm::TwoSample {
-            let [w1, w2, w3] = match self {
-                Algorithm::Causal => moments(&tables::CAUSAL_ALPHA, &w),
-                _ => moments(&tables::SMOOTHED_ALPHA, &w),
-            };
-            phi = vec3::add(phi, magnus_high_grades(w1, w2, w3));
-        }
+        let phi = self.phi_of(&w);
         Some(Step { algorithm: self, window: w, phi })
+    }
+
+    /// Only the rotation vector of the step (as [`Algorithm::step`], without what the partial
+    /// rotation and the rate need): the cheaper call of a filter that integrates and nothing else.
+    #[must_use]
+    pub fn rotation_vector(self, window: &[Vec3; MAX_WINDOW]) -> Vec3 {
+        self.phi_of(window)
+    }
+
+    /// φ_s from the window in the first `self.window()` slots (finite).
+    fn phi_of(self, w: &[Vec3; MAX_WINDOW]) -> Vec3 {
+        let theta = w[self.past()];
+        // Fixed-size kernels per algorithm, on the components as separate arrays (vectorised).
+        match self {
+            Algorithm::TwoSample => vec3::add(theta, second_order_dense(&TWO_SAMPLE_C, first_n::<2>(w))),
+            Algorithm::Causal => {
+                let (second, [w1, w2, w3]) = kernel(&CAUSAL_C, &tables::CAUSAL_ALPHA, first_n::<6>(w));
+                vec3::add(vec3::add(theta, second), magnus_high_grades(w1, w2, w3))
+            }
+            Algorithm::Smoothed => {
+                let (second, [w1, w2, w3]) = kernel(&SMOOTHED_C, &tables::SMOOTHED_ALPHA, first_n::<7>(w));
+                vec3::add(vec3::add(theta, second), magnus_high_grades(w1, w2, w3))
+            }
+        }
     }
 
     /// Coning error model: the attitude error [rad] after `duration_s` of coning with half-cone angle
@@ -143,36 +159,66 @@ impl Algorithm {
     }
 }
 
-/// Σ c_ij θ_i × θ_j, grouped as Σ_i θ_i × (Σ_j c_ij θ_j) (the table is sorted by i).
-fn second_order(pairs: &[(usize, usize, f64)], w: &[Vec3; MAX_WINDOW]) -> Vec3 {
-    let mut out = vec3::ZERO;
-    let mut i_cur = usize::MAX;
-    let mut acc = vec3::ZERO;
-    for &(i, j, c) in pairs {
-        if i != i_cur {
-            if i_cur < MAX_WINDOW {
-                out = vec3::add(out, vec3::cross(w[i_cur], acc));
-            }
-            i_cur = i;
-            acc = vec3::ZERO;
-        }
-        acc = vec3::axpy(acc, c, w[j % MAX_WINDOW]);
+/// The pair table as a dense upper-triangular matrix C (C[i][j] = c_ij for i < j, else 0).
+const fn dense<const N: usize, const P: usize>(pairs: &[(usize, usize, f64); P]) -> [[f64; N]; N] {
+    let mut c = [[0.0; N]; N];
+    let mut k = 0;
+    while k < P {
+        let (i, j, v) = pairs[k];
+        c[i][j] = v;
+        k += 1;
     }
-    if i_cur < MAX_WINDOW {
-        out = vec3::add(out, vec3::cross(w[i_cur], acc));
+    c
+}
+
+const TWO_SAMPLE_C: [[f64; 2]; 2] = dense(&tables::TWO_SAMPLE_PAIRS);
+const CAUSAL_C: [[f64; 6]; 6] = dense(&tables::CAUSAL_PAIRS);
+const SMOOTHED_C: [[f64; 7]; 7] = dense(&tables::SMOOTHED_PAIRS);
+
+/// The first N entries of the window as a fixed-size array reference.
+fn first_n<const N: usize>(w: &[Vec3; MAX_WINDOW]) -> &[Vec3; N] {
+    w.first_chunk::<N>().unwrap_or_else(|| unreachable!("N ≤ MAX_WINDOW"))
+}
+
+/// Σ c_ij θ_i × θ_j, grouped as Σ_i θ_i × (Σ_{j>i} C_ij θ_j).
+fn second_order_dense<const N: usize>(c: &[[f64; N]; N], w: &[Vec3; N]) -> Vec3 {
+    let mut out = vec3::ZERO;
+    for (i, (ci, wi)) in c.iter().zip(w.iter()).enumerate() {
+        let mut acc = vec3::ZERO;
+        for (cij, wj) in ci.iter().zip(w.iter()).skip(i + 1) {
+            acc = vec3::axpy(acc, *cij, *wj);
+        }
+        out = vec3::add(out, vec3::cross(*wi, acc));
     }
     out
 }
 
-/// w1, w2, w3 = weights · window (Legendre moments of the rate polynomial over the step).
-fn moments<const N: usize>(alpha: &[[f64; N]; 3], w: &[Vec3; MAX_WINDOW]) -> [Vec3; 3] {
-    let mut out = [vec3::ZERO; 3];
-    for (o, row) in out.iter_mut().zip(alpha.iter()) {
-        for (k, c) in row.iter().enumerate() {
-            *o = vec3::axpy(*o, *c, w[k % MAX_WINDOW]);
+/// The second-order term Σ_i θ_i × (C θ)_i and the Legendre moments (α θ) of a window, computed on
+/// the x, y, z components as separate arrays so the products vectorise (the same sums as
+/// [`second_order_dense`] in another order: equal to roundoff).
+fn kernel<const N: usize>(c: &[[f64; N]; N], alpha: &[[f64; N]; 3], w: &[Vec3; N]) -> (Vec3, [Vec3; 3]) {
+    let mut comp = [[0.0; N]; 3];
+    for (k, v) in w.iter().enumerate() {
+        for (axis, x) in comp.iter_mut().zip(v.iter()) {
+            axis[k] = *x;
         }
     }
-    out
+    let dot = |a: &[f64; N], b: &[f64; N]| a.iter().zip(b.iter()).fold(0.0, |s, (x, y)| s + x * y);
+    // acc_i = Σ_{j>i} C_ij θ_j per component (C is strictly upper triangular).
+    let mut acc = [[0.0; N]; 3];
+    for (ac, cx) in acc.iter_mut().zip(comp.iter()) {
+        for (i, (a, row)) in ac.iter_mut().zip(c.iter()).enumerate() {
+            *a = row.iter().zip(cx.iter()).skip(i + 1).fold(0.0, |s, (x, y)| s + x * y);
+        }
+    }
+    let [x, y, z] = &comp;
+    let [ax, ay, az] = &acc;
+    let second = [dot(y, az) - dot(z, ay), dot(z, ax) - dot(x, az), dot(x, ay) - dot(y, ax)];
+    let mut m = [vec3::ZERO; 3];
+    for (mk, row) in m.iter_mut().zip(alpha.iter()) {
+        *mk = [dot(row, x), dot(row, y), dot(row, z)];
+    }
+    (second, m)
 }
 
 /// Grades 3–5 of the sixth-order Magnus method of Blanes, Casas & Ros (2000) (the scheme of
@@ -202,7 +248,8 @@ const SERIES_ANGLE2: f64 = 0.01;
 /// from the Taylor series in θ² through θ¹⁰ (the first term left out is below 3e-24), else by
 /// [`Quat::from_rotvec`]. No sqrt, sin or cos in the per-sample path.
 #[inline]
-fn quat_of_rotvec(phi: Vec3) -> Quat {
+#[must_use]
+pub fn quat_of_rotvec(phi: Vec3) -> Quat {
     let x = vec3::norm2(phi);
     if x > SERIES_ANGLE2 || x.is_nan() {
         return Quat::from_rotvec(phi);

@@ -88,7 +88,7 @@ pub enum StarRefusal {
 
 /// What the correction stage sees at a node.
 #[derive(Clone, Copy, Debug)]
-pub struct NodeInput {
+pub struct NodeInput<'a> {
     /// Node time [s].
     pub t_s: f64,
     /// Rotation of the step that reached the node (identity for the first node of a stretch).
@@ -96,7 +96,7 @@ pub struct NodeInput {
     /// The first node of a stretch (no time update).
     pub first: bool,
     /// The AS attitudes carried to the node.
-    pub measured: [Option<Quat>; STARS_PER_NODE],
+    pub measured: &'a [Option<Quat>],
 }
 
 /// The attitude the correction acts on: Λ̂ at the node and whether it is known yet.
@@ -271,15 +271,14 @@ impl CorrectionStage {
     /// Returns true when the attitude was corrected or reset at the node.
     pub fn at_node(
         &mut self,
-        node: &NodeInput,
+        node: &NodeInput<'_>,
         omega_raw: impl FnOnce() -> Vec3,
         att: &mut Attitude,
         counters: &mut Counters,
     ) -> bool {
-        let NodeInput { t_s: t, dq, first, measured } = node;
-        let (t, first) = (*t, *first);
+        let NodeInput { t_s: t, dq, first, measured } = *node;
         if !first {
-            self.acc_dq = self.acc_dq.mul(dq);
+            self.acc_dq = self.acc_dq.mul(&dq);
             self.acc_dt_s += self.tq_s;
             self.acc_nodes += 1;
         }

@@ -13,7 +13,7 @@
 //! Both also give the rotation over a fraction τ of the last step (AS samples between nodes).
 
 use crate::integrate::dopri5;
-use crate::integrate::strapdown::{Algorithm, Step, MAX_WINDOW as MAX_STRAPDOWN_WINDOW};
+use crate::integrate::strapdown::{self, Algorithm, Step, MAX_WINDOW as MAX_STRAPDOWN_WINDOW};
 use crate::math::{mrp, vec3, Quat, Vec3};
 use crate::ring::Ring;
 use crate::sins::rate::Piece;
@@ -83,16 +83,39 @@ impl Strapdown {
         }
     }
 
+    /// ΔΛ_s alone (the per-sample path: no [`NodeStep`] is formed); as [`Strapdown::step`].
+    #[must_use]
+    pub fn rotation(&self, s: u64, count: u64, a: impl Fn(u64) -> Vec3) -> Quat {
+        let (alg, w, reversed) = self.window_of(s, count, a);
+        let r = strapdown::quat_of_rotvec(alg.rotation_vector(&w));
+        if reversed {
+            r.conj()
+        } else {
+            r
+        }
+    }
+
     /// The step s from the bias-corrected increments `a(s')` of samples `0..count`.
     #[must_use]
     pub fn step(&self, s: u64, count: u64, a: impl Fn(u64) -> Vec3) -> Option<NodeStep> {
+        let (alg, w, reversed) = self.window_of(s, count, a);
+        alg.step(w.get(..alg.window())?).map(|step| NodeStep { step, reversed })
+    }
+
+    /// The algorithm, window and time direction of step s (module docs of [`Strapdown`]).
+    fn window_of(
+        &self,
+        s: u64,
+        count: u64,
+        a: impl Fn(u64) -> Vec3,
+    ) -> (Algorithm, [Vec3; MAX_STRAPDOWN_WINDOW], bool) {
         let (past, future) = (self.alg.past() as u64, self.alg.future() as u64);
         let causal = Algorithm::Causal;
         let cp = causal.past() as u64;
         if self.alg == Algorithm::Smoothed && s < past && s + cp < count {
             // No past: the causal algorithm in reversed time on θ_{s+5}, …, θ_s (negated).
             let w = window(causal.window(), |k| vec3::scale(a(s + cp - k as u64), -1.0));
-            return causal.step(w.get(..causal.window())?).map(|step| NodeStep { step, reversed: true });
+            return (causal, w, true);
         }
         let (alg, back) = if self.alg == Algorithm::Smoothed && s + future >= count && s >= cp {
             (causal, cp) // no future: the causal window
@@ -104,8 +127,7 @@ impl Strapdown {
             (self.alg, past)
         };
         let last = count.saturating_sub(1);
-        let w = window(alg.window(), |k| a((s + k as u64).saturating_sub(back).min(last)));
-        alg.step(w.get(..alg.window())?).map(|step| NodeStep { step, reversed: false })
+        (alg, window(alg.window(), |k| a((s + k as u64).saturating_sub(back).min(last))), false)
     }
 }
 

@@ -81,7 +81,9 @@ pub enum Status {
 #[allow(clippy::large_enum_variant)]
 enum Motion {
     /// Every increment integrated ([`Integration::Strapdown`]).
-    Strapdown { integ: Strapdown, rate: NodeRate, look_ahead: u64, next_step: u64, last: Option<NodeStep> },
+    /// `last`: the last step and the sample count it was computed with (its partial rotation is
+    /// formed again when an AS sample needs it).
+    Strapdown { integ: Strapdown, rate: NodeRate, look_ahead: u64, next_step: u64, last: Option<(u64, u64)> },
     /// The paper's scheme ([`Integration::PastedCubic`]).
     Cubic { filter: IncrementFilter, rates: CubicRates, integ: CubicIntegrator },
 }
@@ -370,12 +372,10 @@ impl Sins {
             let b = self.correct.bias_rad_s();
             let tq = self.cfg.tq_s;
             let front = &self.front;
-            let step = integ.step(s, count, |i| vec3::axpy(front.increment(i), tq, b));
-            // The increments are screened finite; a step that cannot be formed holds the attitude.
-            let dq = step.map_or(Quat::IDENTITY, |st| st.rotation());
+            let dq = integ.rotation(s, count, |i| vec3::axpy(front.increment(i), tq, b));
             if let Motion::Strapdown { next_step, last, .. } = &mut self.motion {
                 *next_step = s + 1;
-                *last = step;
+                *last = Some((s, count));
             }
             self.on_node(s + 1, dq, false, NodeSource::Strapdown);
         }
@@ -436,7 +436,11 @@ impl Sins {
             let tau = ((s.t_s - t_prev) / tq).clamp(0.0, 1.0);
             // ΔΛ(t_k → t_g) = ΔΛ(t_{g−1} → t_k)~ ∘ ΔΛ(t_{g−1} → t_g).
             let partial = match &self.motion {
-                Motion::Strapdown { last, .. } => last.map_or(Quat::IDENTITY, |st| st.partial(tau)),
+                Motion::Strapdown { integ, last, .. } => {
+                    let front = &self.front;
+                    last.and_then(|(s, count)| integ.step(s, count, |i| vec3::axpy(front.increment(i), tq, b)))
+                        .map_or(Quat::IDENTITY, |st: NodeStep| st.partial(tau))
+                }
                 Motion::Cubic { integ, .. } => integ.partial(tau, b),
             };
             *slot = Some(s.q.mul(&partial.conj_mul(dq)).normalized().unwrap_or(s.q));
@@ -466,13 +470,15 @@ impl Sins {
         let t = self.clock.time_of(g);
         let t_prev = (!first).then(|| self.clock.time_of(g - 1));
         let stars = self.correct.stars_for_node(t_prev, t);
-        let measured = if stars.is_empty() {
-            [None; STARS_PER_NODE]
+        let carried;
+        let measured: &[Option<Quat>] = if stars.is_empty() {
+            &[]
         } else {
-            self.carried_stars(&stars, &dq, t_prev.unwrap_or(t))
+            carried = self.carried_stars(&stars, &dq, t_prev.unwrap_or(t));
+            &carried
         };
         let mut att = Attitude { q: self.q_node, known: self.attitude_known };
-        let rate_now = self.node_rate_lazy(g, source, &measured);
+        let rate_now = if measured.is_empty() { [0.0; 3] } else { self.node_rate(g, source) };
         let input = NodeInput { t_s: t, dq, first, measured };
         let corrected = self.correct.at_node(&input, || rate_now, &mut att, &mut self.counters);
         self.q_node = att.q;
@@ -480,15 +486,6 @@ impl Sins {
         if self.attitude_known && g % self.p_out == 0 {
             let w = vec3::add(self.node_rate(g, source), self.correct.bias_rad_s());
             self.emit_estimate(t, att.q, w, corrected);
-        }
-    }
-
-    /// The node rate when the correction will need it (an AS sample at the node), else zero.
-    fn node_rate_lazy(&self, g: u64, source: NodeSource, measured: &[Option<Quat>; STARS_PER_NODE]) -> Vec3 {
-        if measured.iter().any(Option::is_some) {
-            self.node_rate(g, source)
-        } else {
-            [0.0; 3]
         }
     }
 
