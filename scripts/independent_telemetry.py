@@ -72,8 +72,11 @@ class Outcome:
 
 
 def _read_estimate_csv(path: Path) -> EstimateData:
-    """The estimate file read with numpy (not astrosins's reader): t, q0..q3, wx..wz, bx..bz."""
-    data = np.genfromtxt(path, delimiter=",", names=True)
+    """The estimate file read with numpy (not astrosins's reader): t, q0..q3, wx..wz, bx..bz, after
+    the ``# key = value`` header lines."""
+    with open(path, encoding="utf-8") as fh:
+        skip = sum(1 for _ in iter(lambda: fh.readline().startswith("#"), False))
+    data = np.genfromtxt(path, delimiter=",", names=True, skip_header=skip)
     data = np.atleast_1d(data)
     cols = data.dtype.names or ()
     if len(data) == 0 or "t" not in cols:
