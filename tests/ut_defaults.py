@@ -46,6 +46,7 @@ SINS_FIELDS: dict[str, tuple[str, float]] = {
     "max_angular_accel_deg_s2": ("max_angular_accel_rad_s2", DEG),
     "gyro_rate_limit_deg_s": ("gyro_rate_limit_rad_s", DEG),
     "star_time_sigma_s": ("star_time_sigma_s", 1.0),
+    "gate_chi2": ("gate_chi2", 1.0),
 }
 # Python-only SINS fields and why: None = taken from the data (checked against the core's values on
 # the paper's clocks below); g1/g2 = the paper's constant gains, which the core has no default for.

@@ -77,6 +77,7 @@ def sins_run(
     gyro_rate_limit_rad_s: float,
     star_rate_noise_gain_per_deg_s: float,
     star_time_sigma_s: float,
+    gate_chi2: float,
 ) -> tuple[
     NDArray[np.float64],
     NDArray[np.float64],

@@ -83,6 +83,7 @@ class SinsConfig:
     max_angular_accel_deg_s2: float = from_si(CORE_DEFAULTS["max_angular_accel_rad_s2"], DEG_PER_RAD)
     gyro_rate_limit_deg_s: float = from_si(CORE_DEFAULTS["gyro_rate_limit_rad_s"], DEG_PER_RAD)
     star_time_sigma_s: float = CORE_DEFAULTS["star_time_sigma_s"]
+    gate_chi2: float = CORE_DEFAULTS["gate_chi2"]
 
     @staticmethod
     def from_toml(source: str | Path | Mapping[str, Any]) -> SinsConfig:
@@ -190,6 +191,7 @@ def _native_kwargs(
         "gyro_rate_limit_rad_s": cfg.gyro_rate_limit_deg_s * RAD_PER_DEG,
         "star_rate_noise_gain_per_deg_s": float(noise.star_rate_noise_gain_per_deg_s),
         "star_time_sigma_s": cfg.star_time_sigma_s,
+        "gate_chi2": cfg.gate_chi2,
     }
 
 

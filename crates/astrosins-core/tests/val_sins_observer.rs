@@ -98,6 +98,9 @@ fn figures(est: &[SinsEstimate], m: &Motion, s: &Sensors) -> Figures {
     }
 }
 
+/// False-alarm probability of the observer's χ²(3) 99.9 % gate on a consistent sample.
+const GATE_FALSE_ALARM: f64 = 1e-3;
+
 /// Goal: bias within 5 % by 30 s on every seed (half the paper's 60 s).
 const SETTLE_GOAL_S: f64 = 30.0;
 /// Relative bias RMS after 60 s: DESIGN §7 puts the optimum near 1 % at this gyro noise; 1.6 %
@@ -148,7 +151,16 @@ fn paper_like_pass_on_five_seeds_and_three_parameter_sets() {
                 "{name} seed {seed}: att {}",
                 f.att_rms_route_arcsec
             );
-            assert_eq!(sins.counters().outliers, 0, "{name} seed {seed}: no outliers were injected");
+            // No outliers were injected: only the χ²(3) 99.9 % gate's false alarms (probability
+            // 1e-3 per sample), at most their mean + 5σ (Poisson) + 1.
+            let c = sins.counters();
+            let mean = GATE_FALSE_ALARM * c.corrections as f64;
+            assert!(
+                (c.outliers as f64) <= mean + 5.0 * mean.sqrt() + 1.0,
+                "{name} seed {seed}: {} outliers in {} samples",
+                c.outliers,
+                c.corrections
+            );
         }
     }
 }

@@ -114,6 +114,7 @@ fn sins_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("gyro_rate_limit_rad_s", c.gyro_rate_limit_rad_s)?;
     d.set_item("star_rate_noise_gain_per_deg_s", c.star_rate_noise_gain_per_deg_s)?;
     d.set_item("star_time_sigma_s", c.star_time_sigma_s)?;
+    d.set_item("gate_chi2", c.gate_chi2)?;
     Ok(d)
 }
 
@@ -160,7 +161,7 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     initial_bias_rad_s, initial_bias_sigma_rad_s, initial_attitude_sigma_rad, initial_quaternion,
     scale_error, misalignment_rad, mode, quat_norm_tol, covariance, gap_update_chi2,
     integration, max_angular_accel_rad_s2, gyro_rate_limit_rad_s, star_rate_noise_gain_per_deg_s,
-    star_time_sigma_s
+    star_time_sigma_s, gate_chi2
 ))]
 #[allow(clippy::too_many_arguments)]
 fn sins_run<'py>(
@@ -203,6 +204,7 @@ fn sins_run<'py>(
     gyro_rate_limit_rad_s: f64,
     star_rate_noise_gain_per_deg_s: f64,
     star_time_sigma_s: f64,
+    gate_chi2: f64,
 ) -> PyResult<RunOut<'py>> {
     let covariance = parse_covariance(covariance)?;
     let gains = parse_gains(gains, g1, g2_per_s)?;
@@ -237,6 +239,7 @@ fn sins_run<'py>(
         gyro_rate_limit_rad_s,
         star_rate_noise_gain_per_deg_s,
         star_time_sigma_s,
+        gate_chi2,
     };
     let mut sins = Sins::new(&cfg).map_err(|e| {
         PyValueError::new_err(format!("invalid SINS configuration: {}", describe_config_error(&e, &cfg)))

@@ -136,6 +136,8 @@ pub struct Luenberger {
     model: CovarianceModel,
     to_s: f64,
     gate_sigma: f64,
+    /// χ²(3) gate on the NIS of every correction (≤ 0: none).
+    gate_chi2: f64,
     /// AS noise covariance σ_st² I.
     r: Mat3,
     p: ErrorState,
@@ -163,6 +165,7 @@ impl Luenberger {
             model: CovarianceModel::PerAxis,
             to_s,
             gate_sigma,
+            gate_chi2: 0.0,
             r: mat3::scale(&mat3::IDENTITY, s2),
             p: ErrorState::new(attitude_sigma_rad * attitude_sigma_rad, bias_sigma_rad_s * bias_sigma_rad_s),
             bias_rad_s: bias0_rad_s,
@@ -175,6 +178,16 @@ impl Luenberger {
     #[must_use]
     pub fn with_model(mut self, model: CovarianceModel) -> Self {
         self.model = if self.schedule == GainSchedule::Kalman { model } else { CovarianceModel::PerAxis };
+        self
+    }
+
+    /// The same observer with a χ²(3) gate on the normalised innovation squared of every correction
+    /// besides the per-axis σ gate (≤ 0 or non-finite: none). The MEKF's gate: with the 99.9 %
+    /// quantile a consistent sample is rejected with probability 0.1 %, and a sample whose three
+    /// components are each just under the σ gate (NIS ≈ 3·gate²) is not taken.
+    #[must_use]
+    pub fn with_chi2_gate(mut self, chi2: f64) -> Self {
+        self.gate_chi2 = if chi2.is_finite() && chi2 > 0.0 { chi2 } else { 0.0 };
         self
     }
 
@@ -319,6 +332,7 @@ impl Luenberger {
     #[must_use]
     pub fn passes_gate_with(&self, delta_rad: Vec3, r: &Mat3) -> bool {
         self.p.within_sigma(delta_rad, r, self.gate_sigma)
+            && (self.gate_chi2 <= 0.0 || self.nis_with(delta_rad, r) <= self.gate_chi2)
     }
 
     /// The correction with error vector δ [rad] (paper §7: Λ̂ ← Λ̂ ∘ exp(K1δ), b̂ ← b̂ + K2δ), or a

@@ -90,8 +90,12 @@ pub struct SinsConfig {
     pub forecast_window_s: f64,
     /// Significance threshold of the forecast slope (in σ).
     pub forecast_z: f64,
-    /// Outlier gate in σ of the predicted innovation (≤ 0 disables).
+    /// Outlier gate in σ of the predicted innovation, per axis (≤ 0 disables); also the width of the
+    /// agreement test of two samples in a re-acquisition.
     pub gate_sigma: f64,
+    /// Outlier gate on the normalised innovation squared, χ²(3) (≤ 0 disables). Default
+    /// [`crate::correct::mekf::CHI2_3DOF_999`], the MEKF's: the same samples pass both filters.
+    pub gate_chi2: f64,
     /// Bias estimate at start [rad/s].
     pub initial_bias_rad_s: Vec3,
     /// Prior 1σ of the bias per axis [rad/s].
@@ -137,6 +141,7 @@ impl Default for SinsConfig {
             forecast_window_s: 20.0,
             forecast_z: 3.0,
             gate_sigma: 5.0,
+            gate_chi2: crate::correct::mekf::CHI2_3DOF_999,
             initial_bias_rad_s: [0.0; 3],
             initial_bias_sigma_rad_s: 5.0 * RAD_PER_ARCSEC,
             initial_attitude_sigma_rad: 10.0 * RAD_PER_ARCSEC,
@@ -255,9 +260,10 @@ impl SinsConfig {
         if cfg.gyro_rate_limit_rad_s.is_nan() || cfg.gyro_rate_limit_rad_s <= 0.0 {
             return Err(ConfigError::Parameter("gyro_rate_limit_rad_s"));
         }
-        let checks: [(&'static str, f64); 9] = [
+        let checks: [(&'static str, f64); 10] = [
             ("star_rate_noise_gain_per_deg_s", cfg.star_rate_noise_gain_per_deg_s),
             ("star_time_sigma_s", cfg.star_time_sigma_s),
+            ("gate_chi2", if cfg.gate_chi2.is_nan() { f64::NAN } else { cfg.gate_chi2.abs() }),
             ("rate_threshold_rad_s", cfg.rate_threshold_rad_s),
             ("gap_reset_s", cfg.gap_reset_s),
             ("forecast_z", cfg.forecast_z),

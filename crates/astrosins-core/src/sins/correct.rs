@@ -156,7 +156,8 @@ impl CorrectionStage {
             cfg.initial_bias_sigma_rad_s,
             cfg.initial_bias_rad_s,
         )
-        .with_model(cfg.covariance);
+        .with_model(cfg.covariance)
+        .with_chi2_gate(cfg.gate_chi2);
         Self {
             observer,
             forecast: Forecast::new(cfg.forecast_window_s, cfg.forecast_z),
