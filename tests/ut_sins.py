@@ -205,3 +205,31 @@ def test_star_samples_off_the_gyro_clock_are_used_where_they_fall(offset_s: floa
     truth = att.multiply(np.tile(q0, (len(est.t), 1)), att.from_rotvec(np.outer(est.t, w)))
     err = np.linalg.norm(att.attitude_error(truth, est.q), axis=1)
     assert float(np.max(err)) < OFF_CLOCK_EXACT_TOL_RAD
+
+
+#: Route attitude RMS ratio of the SINS on agile's heads interleaved (each with its own anisotropic
+#: noise, the true head model) to the SINS on the combined stream: the heads' own noise must not make
+#: it worse (it is the better-informed estimate) — at most the 2 % sampling spread of one pass.
+HEADS_RATIO_MAX = 1.02
+
+
+def test_interleaved_heads_with_their_own_noise() -> None:
+    from dataclasses import replace
+
+    from astrosins import metrics, simulate
+    from astrosins.baselines import heads_from_meta, merge_heads
+    from astrosins.config import calibration_from_telemetry, noise_from_telemetry
+
+    tel = simulate.simulate("agile", seed=2)
+    noise, cal = noise_from_telemetry(tel), calibration_from_telemetry(tel)
+    heads = heads_from_meta(tel.meta)
+    table = tuple((i, tuple(h.q_bh), tuple(h.noise_arcsec)) for i, h in heads.items())
+    interleaved = merge_heads(tel.star_heads)
+    assert len(np.unique(interleaved.head)) == len(heads) >= 2
+    combined = metrics.summary(run_sins(tel.gyro, tel.star, noise=noise, calibration=cal), tel)
+    est, counters = run_sins_with_counters(
+        tel.gyro, interleaved, noise=replace(noise, star_heads=table), calibration=cal  # type: ignore[arg-type]
+    )
+    per_head = metrics.summary(est, tel)
+    assert counters["corrections"] > 1.5 * len(tel.star)  # both heads' samples used
+    assert per_head["att_rms_route_arcsec"] <= HEADS_RATIO_MAX * combined["att_rms_route_arcsec"]

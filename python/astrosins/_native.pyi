@@ -78,6 +78,7 @@ def sins_run(
     star_rate_noise_gain_per_deg_s: float,
     star_time_sigma_s: float,
     gate_chi2: float,
+    star_r_body: NDArray[np.float64] | None,
 ) -> tuple[
     NDArray[np.float64],
     NDArray[np.float64],

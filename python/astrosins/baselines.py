@@ -243,17 +243,9 @@ class MekfResult:
 
 def star_noise_body(star: StarData, star_noise_rad: float, heads: dict[int, HeadNoise]) -> F64:
     """(M, 3, 3) body-axes AS noise per star row: the head's ``C_h diag(σ²) C_hᵀ`` for rows of a
-    configured head, the isotropic ``σ_st² I`` otherwise."""
-    m = len(star)
-    r = np.broadcast_to(np.eye(3) * star_noise_rad**2, (m, 3, 3)).copy()
-    for idx, h in heads.items():
-        rows = star.head == idx
-        if rows.any():
-            rh = _native.head_noise_body(
-                np.asarray([h.q_bh], dtype=np.float64), np.asarray([h.noise_arcsec], dtype=np.float64) * RAD_PER_ARCSEC
-            )
-            r[rows] = rh[0]
-    return r
+    configured head, the isotropic ``σ_st² I`` otherwise (:meth:`SensorNoise.star_noise_rows`)."""
+    table = tuple((i, tuple(h.q_bh), tuple(h.noise_arcsec)) for i, h in heads.items())
+    return SensorNoise(0.0, 0.0, star_noise_rad, table).star_noise_rows(star)  # type: ignore[arg-type]
 
 
 def _decimate(t: F64, period_s: float | None) -> np.ndarray:
@@ -299,7 +291,10 @@ def run_mekf_detailed(
     dtheta = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
     if dtheta.ndim != 2 or dtheta.shape[1] != 3:
         raise ValueError(f"gyro dtheta: expected shape (N, 3), got {dtheta.shape}")
-    r = star_noise_body(star, noise.star_noise_rad, config.heads)
+    # The same noise model as the SINS: the heads' own noise from the sensor noise unless the MEKF's
+    # configuration names its heads (explicit [mekf] keys win, estimate.run).
+    r = star_noise_body(star, noise.star_noise_rad, config.heads) if config.heads else noise.star_noise_rows(star)
+    rate_gain = config.star_rate_noise_gain_per_deg_s or noise.star_rate_noise_gain_per_deg_s
     q0 = None if initial_quaternion is None else [float(x) for x in np.asarray(initial_quaternion).ravel()]
     out = _native.mekf_run(
         np.ascontiguousarray(gyro.t, dtype=np.float64),
@@ -324,7 +319,7 @@ def run_mekf_detailed(
         max_update_rate_rad_s=(
             math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG
         ),
-        star_rate_noise_gain_per_deg_s=config.star_rate_noise_gain_per_deg_s,
+        star_rate_noise_gain_per_deg_s=rate_gain,
         q0=q0,
         smooth=smooth,
     )

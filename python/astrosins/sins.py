@@ -215,6 +215,7 @@ def run_sins_with_counters(
     d = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
     tq = cfg.tq_s if cfg.tq_s is not None else gyro.tq_s
     to = cfg.to_s if cfg.to_s is not None else infer_to_s(star, tq, cfg.integration)
+    r_rows = None
     if star is None:
         st, sq, sv = np.zeros(0), np.zeros((0, 4)), np.zeros(0)
     else:
@@ -223,8 +224,10 @@ def run_sins_with_counters(
         sv = np.ascontiguousarray(star.valid, dtype=np.float64)
         order = np.argsort(st, kind="stable")
         st, sq, sv = st[order], sq[order], sv[order]
+        if noise.star_heads:  # each head's own (anisotropic) noise
+            r_rows = np.ascontiguousarray(noise.star_noise_rows(star)[order])
     te, qe, we, be, _corrected, sig, quality, counters = _native.sins_run(
-        t, d, st, sq, sv, **_native_kwargs(cfg, tq, to, noise, cal, q0)
+        t, d, st, sq, sv, star_r_body=r_rows, **_native_kwargs(cfg, tq, to, noise, cal, q0)
     )
     if len(te) == 0:
         n_valid = int(np.count_nonzero(sv))

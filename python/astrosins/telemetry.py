@@ -313,14 +313,25 @@ class SensorNoise:
     ``rrw_rad_s_rt_s``: gyro rate random walk [rad/s/√s] (bias drift);
     ``star_noise_rad``: AS noise, 1σ per axis [rad] (combined quaternion);
     ``star_heads``: per-head noise ``(head index, q_bh, 1σ about the head axes ["])`` for the MEKF
-    (``[mekf.heads.N]`` layout, z = boresight); ``star_rate_noise_gain_per_deg_s``: k of
-    σ(ω) = σ(1 + k|ω|[°/s]) (0 = off)."""
+    and the SINS (``[mekf.heads.N]`` layout, z = boresight; :meth:`star_noise_rows`);
+    ``star_rate_noise_gain_per_deg_s``: k of σ(ω) = σ(1 + k|ω|[°/s]) (0 = off)."""
 
     arw_rad_rt_s: float
     rrw_rad_s_rt_s: float
     star_noise_rad: float
     star_heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()
     star_rate_noise_gain_per_deg_s: float = 0.0
+
+    def star_noise_rows(self, star: StarData) -> F64:
+        """(M, 3, 3) body-axes AS noise covariance of each star row [rad²]: the row's head's
+        ``C_h diag(σ²) C_hᵀ`` when ``star_heads`` has that head, the isotropic ``σ_st² I`` otherwise."""
+        r = np.broadcast_to(np.eye(3) * self.star_noise_rad**2, (len(star), 3, 3)).copy()
+        for idx, q_bh, sigma_arcsec in self.star_heads:
+            rows = star.head == idx
+            if rows.any():
+                sigma = np.asarray([sigma_arcsec], dtype=np.float64) / ARCSEC_PER_RAD
+                r[rows] = _native.head_noise_body(np.asarray([q_bh], dtype=np.float64), sigma)[0]
+        return r
 
     @staticmethod
     def paper_default() -> SensorNoise:

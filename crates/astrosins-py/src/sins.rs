@@ -11,7 +11,7 @@ use astrosins_core::sins::{
     ConfigError, Counters, Integration, Mode, Sins, SinsConfig, SinsEstimate, MAX_STEPS_PER_INTERVAL,
 };
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -161,7 +161,7 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     initial_bias_rad_s, initial_bias_sigma_rad_s, initial_attitude_sigma_rad, initial_quaternion,
     scale_error, misalignment_rad, mode, quat_norm_tol, covariance, gap_update_chi2,
     integration, max_angular_accel_rad_s2, gyro_rate_limit_rad_s, star_rate_noise_gain_per_deg_s,
-    star_time_sigma_s, gate_chi2
+    star_time_sigma_s, gate_chi2, star_r_body
 ))]
 #[allow(clippy::too_many_arguments)]
 fn sins_run<'py>(
@@ -205,6 +205,7 @@ fn sins_run<'py>(
     star_rate_noise_gain_per_deg_s: f64,
     star_time_sigma_s: f64,
     gate_chi2: f64,
+    star_r_body: Option<PyReadonlyArray3<'py, f64>>,
 ) -> PyResult<RunOut<'py>> {
     let covariance = parse_covariance(covariance)?;
     let gains = parse_gains(gains, g1, g2_per_s)?;
@@ -260,8 +261,26 @@ fn sins_run<'py>(
         )));
     }
     let gyro: Vec<(f64, [f64; 3])> = (0..gt.len()).map(|i| (gt[i], [gd[[i, 0]], gd[[i, 1]], gd[[i, 2]]])).collect();
-    let star: Vec<(f64, Quat, bool)> =
-        (0..st.len()).map(|i| (st[i], Quat([sq[[i, 0]], sq[[i, 1]], sq[[i, 2]], sq[[i, 3]]]), sv[i] != 0.0)).collect();
+    let r_rows: Option<Vec<[[f64; 3]; 3]>> = match &star_r_body {
+        None => None,
+        Some(r) => {
+            let r = r.as_array();
+            if r.shape() != [st.len(), 3, 3] {
+                return Err(PyValueError::new_err(format!(
+                    "star_r_body has shape {:?}, expected ({}, 3, 3) (one body-axes covariance per star row)",
+                    r.shape(),
+                    st.len()
+                )));
+            }
+            Some((0..st.len()).map(|i| std::array::from_fn(|a| std::array::from_fn(|b| r[[i, a, b]]))).collect())
+        }
+    };
+    let star: Vec<(f64, Quat, bool, Option<[[f64; 3]; 3]>)> = (0..st.len())
+        .map(|i| {
+            let q = Quat([sq[[i, 0]], sq[[i, 1]], sq[[i, 2]], sq[[i, 3]]]);
+            (st[i], q, sv[i] != 0.0, r_rows.as_ref().and_then(|r| r.get(i).copied()))
+        })
+        .collect();
     let (est, counters) = py.detach(move || {
         let mut out: Vec<SinsEstimate> = Vec::with_capacity(gyro.len() / 2 + 8);
         let mut k = 0;
@@ -269,8 +288,8 @@ fn sins_run<'py>(
         let tol = 0.25 * tq_s;
         for &(t, d) in &gyro {
             while k < star.len() && star[k].0 <= t + tol {
-                let (ts, q, v) = star[k];
-                let _ = sins.push_star(ts, q, v);
+                let (ts, q, v, r) = star[k];
+                let _ = sins.push_star_with_noise(ts, q, v, r);
                 k += 1;
             }
             let _ = sins.push_gyro(t, d);

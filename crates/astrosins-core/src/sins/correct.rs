@@ -53,6 +53,17 @@ pub struct Star {
     pub t_s: f64,
     /// Measured body-to-inertial attitude (unit).
     pub q: Quat,
+    /// Its noise covariance in body axes [rad²] (a head's anisotropic noise), or None: σ_st² I.
+    pub r_body: Option<Mat3>,
+}
+
+/// An AS sample carried to its node: the measured attitude there and its noise covariance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measured {
+    /// Measured attitude at the node.
+    pub q: Quat,
+    /// Body-axes noise covariance [rad²], or None: σ_st² I.
+    pub r_body: Option<Mat3>,
 }
 
 /// The AS samples of one node, in time order.
@@ -84,6 +95,8 @@ pub enum StarRefusal {
     BadQuaternion,
     /// The estimator has already passed its time.
     Late,
+    /// Its noise covariance is not finite or not positive.
+    BadNoise,
 }
 
 /// What the correction stage sees at a node.
@@ -95,8 +108,8 @@ pub struct NodeInput<'a> {
     pub dq: Quat,
     /// The first node of a stretch (no time update).
     pub first: bool,
-    /// The AS attitudes carried to the node.
-    pub measured: &'a [Option<Quat>],
+    /// The AS samples carried to the node.
+    pub measured: &'a [Option<Measured>],
 }
 
 /// The attitude the correction acts on: Λ̂ at the node and whether it is known yet.
@@ -206,7 +219,7 @@ impl CorrectionStage {
     }
 
     /// Queues a valid AS sample measured at `t_s`.
-    pub fn push_star(&mut self, t_s: f64, q_meas: Quat) -> Result<(), StarRefusal> {
+    pub fn push_star(&mut self, t_s: f64, q_meas: Quat, r_body: Option<Mat3>) -> Result<(), StarRefusal> {
         let nq = q_meas.norm();
         if !(t_s.is_finite() && q_meas.is_finite() && (nq - 1.0).abs() <= self.quat_norm_tol) {
             return Err(StarRefusal::BadQuaternion);
@@ -215,7 +228,11 @@ impl CorrectionStage {
         if t_s <= self.processed_t {
             return Err(StarRefusal::Late);
         }
-        let _ = self.stars.push(Star { t_s, q });
+        let r_ok = r_body.is_none_or(|r| r.iter().flatten().all(|x| x.is_finite()) && mat3::trace(&r) > 0.0);
+        if !r_ok {
+            return Err(StarRefusal::BadNoise);
+        }
+        let _ = self.stars.push(Star { t_s, q, r_body });
         Ok(())
     }
 
@@ -244,11 +261,12 @@ impl CorrectionStage {
         out
     }
 
-    /// The AS noise covariance of a sample taken at body rate `omega` [rad/s]: σ_st²(1 + k|ω|)² I
+    /// The AS noise covariance of a sample taken at body rate `omega` [rad/s]: its own `r_body` (a
+    /// head's) or σ_st² I, times (1 + k|ω|)²
     /// (rate-dependent noise, k per °/s) plus σ_t² ω ωᵀ (time-tag error σ_t: the attitude moves by
     /// ω·δt while the tag is wrong by δt). Exactly the configured σ_st² I when both are zero.
-    fn star_noise_at(&self, omega: Vec3) -> Mat3 {
-        let base = self.observer.star_noise();
+    fn star_noise_at(&self, omega: Vec3, r_body: Option<Mat3>) -> Mat3 {
+        let base = r_body.unwrap_or_else(|| self.observer.star_noise());
         if self.star_rate_gain_per_deg_s == 0.0 && self.star_time_sigma_s == 0.0 {
             return base;
         }
@@ -297,17 +315,17 @@ impl CorrectionStage {
         if has_star {
             let omega = vec3::add(omega_raw(), self.observer.bias_rad_s());
             let rate = vec3::norm(omega);
-            let r = self.star_noise_at(omega);
-            for qm in measured.iter().flatten() {
+            for m in measured.iter().flatten() {
+                let r = self.star_noise_at(omega, m.r_body);
                 let used = if !att.known {
-                    att.q = *qm;
+                    att.q = m.q;
                     att.known = true;
                     self.observer.reset_attitude_with(&r);
                     self.force_reacquire = false;
                     counters.resets += 1;
                     true
                 } else if rate <= self.rate_threshold_rad_s {
-                    self.correct_with(t, *qm, &r, att, counters)
+                    self.correct_with(t, m.q, &r, att, counters)
                 } else {
                     false
                 };

@@ -45,9 +45,9 @@ pub use output::{Counters, SinsEstimate, OUTPUT_CAPACITY};
 
 use crate::correct::luenberger::Luenberger;
 use crate::integrate::strapdown::Algorithm;
-use crate::math::{vec3, Quat, Vec3};
+use crate::math::{vec3, Mat3, Quat, Vec3};
 use clock::{Admit, Clock};
-use correct::{Attitude, CorrectionStage, NodeInput, NodeStars, StarRefusal, STARS_PER_NODE};
+use correct::{Attitude, CorrectionStage, Measured, NodeInput, NodeStars, StarRefusal, STARS_PER_NODE};
 use filter::IncrementFilter;
 use front::Front;
 use integrate::{CubicIntegrator, CubicStep, NodeStep, Strapdown};
@@ -203,18 +203,24 @@ impl Sins {
     /// Pushes an AS sample: the measured body quaternion at `t_s`, anywhere on the gyro clock (it is
     /// used at the first gyro node at or after `t_s`). `valid = false` samples are ignored.
     pub fn push_star(&mut self, t_s: f64, q_meas: Quat, valid: bool) -> Status {
+        self.push_star_with_noise(t_s, q_meas, valid, None)
+    }
+
+    /// As [`Sins::push_star`] with the sample's own noise covariance in body axes [rad²] (a head's
+    /// anisotropic noise, `C_h diag(σ²) C_hᵀ`); None: the configured σ_st² I.
+    pub fn push_star_with_noise(&mut self, t_s: f64, q_meas: Quat, valid: bool, r_body: Option<Mat3>) -> Status {
         if self.finished {
             return Status::Finished;
         }
         if !valid {
             return Status::Ok;
         }
-        match self.correct.push_star(t_s, q_meas) {
+        match self.correct.push_star(t_s, q_meas, r_body) {
             Ok(()) => Status::Ok,
             Err(r) => {
                 self.counters.stars_rejected += 1;
                 match r {
-                    StarRefusal::BadQuaternion => Status::BadQuaternion,
+                    StarRefusal::BadQuaternion | StarRefusal::BadNoise => Status::BadQuaternion,
                     StarRefusal::Late => Status::StarLate,
                 }
             }
@@ -428,7 +434,7 @@ impl Sins {
     }
 
     /// The AS samples of node `g` carried to it (measured attitude at the node).
-    fn carried_stars(&self, stars: &NodeStars, dq: &Quat, t_prev: f64) -> [Option<Quat>; STARS_PER_NODE] {
+    fn carried_stars(&self, stars: &NodeStars, dq: &Quat, t_prev: f64) -> [Option<Measured>; STARS_PER_NODE] {
         let mut out = [None; STARS_PER_NODE];
         let tq = self.cfg.tq_s;
         let b = self.correct.bias_rad_s();
@@ -443,7 +449,8 @@ impl Sins {
                 }
                 Motion::Cubic { integ, .. } => integ.partial(tau, b),
             };
-            *slot = Some(s.q.mul(&partial.conj_mul(dq)).normalized().unwrap_or(s.q));
+            let q = s.q.mul(&partial.conj_mul(dq)).normalized().unwrap_or(s.q);
+            *slot = Some(Measured { q, r_body: s.r_body });
         }
         out
     }
@@ -471,7 +478,7 @@ impl Sins {
         let t_prev = (!first).then(|| self.clock.time_of(g - 1));
         let stars = self.correct.stars_for_node(t_prev, t);
         let carried;
-        let measured: &[Option<Quat>] = if stars.is_empty() {
+        let measured: &[Option<Measured>] = if stars.is_empty() {
             &[]
         } else {
             carried = self.carried_stars(&stars, &dq, t_prev.unwrap_or(t));
