@@ -118,6 +118,9 @@ fn sins_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
+/// One star row for the batch loop: time, quaternion, valid, its body-axes noise covariance.
+type StarRow = (f64, Quat, bool, Option<[[f64; 3]; 3]>);
+
 type RunOut<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, numpy::PyArray2<f64>>,
@@ -275,7 +278,7 @@ fn sins_run<'py>(
             Some((0..st.len()).map(|i| std::array::from_fn(|a| std::array::from_fn(|b| r[[i, a, b]]))).collect())
         }
     };
-    let star: Vec<(f64, Quat, bool, Option<[[f64; 3]; 3]>)> = (0..st.len())
+    let star: Vec<StarRow> = (0..st.len())
         .map(|i| {
             let q = Quat([sq[[i, 0]], sq[[i, 1]], sq[[i, 2]], sq[[i, 3]]]);
             (st[i], q, sv[i] != 0.0, r_rows.as_ref().and_then(|r| r.get(i).copied()))
