@@ -85,7 +85,7 @@ def sins_run(
     NDArray[np.bool_],
     NDArray[np.float64],
     NDArray[np.bool_],
-    dict[str, int],
+    dict[str, float],
 ]: ...
 
 # --- baselines (crates/astrosins-py/src/baselines.rs) ---
@@ -200,3 +200,15 @@ def star_noise(
     arw2_var: float,
     quant2_rad2: float,
 ) -> dict[str, Any]: ...
+
+# --- rate residuals (crates/astrosins-py/src/residual.rs)
+def star_rate_residuals(
+    t_gyro: NDArray[np.float64],
+    dtheta: NDArray[np.float64],
+    t_star: NDArray[np.float64],
+    q_star: NDArray[np.float64],
+    head: NDArray[np.int64],
+    *,
+    scale_error: float,
+    misalignment_rad: Sequence[float],
+) -> dict[str, Any] | None: ...

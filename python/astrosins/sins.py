@@ -201,8 +201,10 @@ def run_sins_with_counters(
     noise: SensorNoise | None = None,
     calibration: Calibration | None = None,
     initial_quaternion: ArrayLike | None = None,
-) -> tuple[EstimateData, dict[str, int]]:
-    """As :func:`run_sins`, also returning the estimator's event counters (bad samples, resets, …)."""
+) -> tuple[EstimateData, dict[str, float]]:
+    """As :func:`run_sins`, also returning the estimator's event counters (bad samples, resets, …;
+    integers) and the NIS sums of the AS samples it judged and used (``nis_judged_sum``,
+    ``nis_judged_count``, ``nis_used_sum``, ``nis_used_count``: ``astrosins_core::sins::NisStats``)."""
     gyro, star, q0 = checked_inputs(gyro, star, initial_quaternion)
     cfg = config or SinsConfig()
     noise = noise or SensorNoise.paper_default()

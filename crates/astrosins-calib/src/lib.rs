@@ -7,6 +7,7 @@
 
 pub mod alignment;
 pub mod allan;
+pub mod rate_residual;
 pub mod smoother;
 pub mod star_noise;
 pub mod stats;

@@ -9,6 +9,7 @@ mod baselines;
 mod calib;
 mod math;
 mod noise;
+mod residual;
 mod retime;
 mod sim;
 mod sins;
@@ -25,5 +26,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     calib::register(m)?;
     retime::register(m)?;
     noise::register(m)?;
+    residual::register(m)?;
     Ok(())
 }

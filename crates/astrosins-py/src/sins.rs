@@ -8,7 +8,7 @@ use astrosins_core::correct::luenberger::{CovarianceModel, GainSchedule, NoiseMo
 use astrosins_core::filter::savgol;
 use astrosins_core::math::Quat;
 use astrosins_core::sins::{
-    ConfigError, Counters, Integration, Mode, Sins, SinsConfig, SinsEstimate, MAX_STEPS_PER_INTERVAL,
+    ConfigError, Counters, Integration, Mode, NisStats, Sins, SinsConfig, SinsEstimate, MAX_STEPS_PER_INTERVAL,
 };
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
@@ -128,8 +128,14 @@ type RunOut<'py> = (
     Bound<'py, PyDict>,
 );
 
-fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDict>> {
+/// The event counters and the NIS sums (`nis_used_sum`, `nis_used_count`, `nis_judged_sum`,
+/// `nis_judged_count`: `astrosins_core::sins::NisStats`).
+fn counters_dict<'py>(py: Python<'py>, c: &Counters, nis: &NisStats) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
+    d.set_item("nis_used_sum", nis.used_sum)?;
+    d.set_item("nis_used_count", nis.used_count)?;
+    d.set_item("nis_judged_sum", nis.judged_sum)?;
+    d.set_item("nis_judged_count", nis.judged_count)?;
     d.set_item("gyro_samples", c.gyro_samples)?;
     d.set_item("bad_increments", c.bad_increments)?;
     d.set_item("gyro_filled", c.gyro_filled)?;
@@ -259,7 +265,7 @@ fn sins_run<'py>(
     let gyro: Vec<(f64, [f64; 3])> = (0..gt.len()).map(|i| (gt[i], [gd[[i, 0]], gd[[i, 1]], gd[[i, 2]]])).collect();
     let star: Vec<(f64, Quat, bool)> =
         (0..st.len()).map(|i| (st[i], Quat([sq[[i, 0]], sq[[i, 1]], sq[[i, 2]], sq[[i, 3]]]), sv[i] != 0.0)).collect();
-    let (est, counters) = py.detach(move || {
+    let (est, counters, nis) = py.detach(move || {
         let mut out: Vec<SinsEstimate> = Vec::with_capacity(gyro.len() / 2 + 8);
         let mut k = 0;
         // AS samples are pushed before the gyro sample of the same time (both on one clock).
@@ -279,7 +285,7 @@ fn sins_run<'py>(
         while let Some(e) = sins.pop_estimate() {
             out.push(e);
         }
-        (out, sins.counters())
+        (out, sins.counters(), sins.nis_stats())
     });
     let n = est.len();
     let mut t = Array1::<f64>::zeros(n);
@@ -311,7 +317,7 @@ fn sins_run<'py>(
         c.into_pyarray(py),
         s.into_pyarray(py),
         quality.into_pyarray(py),
-        counters_dict(py, &counters)?,
+        counters_dict(py, &counters, &nis)?,
     ))
 }
 

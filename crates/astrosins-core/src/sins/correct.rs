@@ -31,7 +31,7 @@ use crate::correct::luenberger::{Correction, CovarianceModel, Luenberger, NoiseM
 use crate::math::{error_vector, mat3, vec3, Mat3, Quat, Vec3, RAD_PER_DEG};
 use crate::ring::Ring;
 use crate::sins::config::SinsConfig;
-use crate::sins::output::Counters;
+use crate::sins::output::{Counters, NisStats};
 
 /// AS samples held until the integration reaches them.
 pub const STAR_CAPACITY: usize = 32;
@@ -141,6 +141,8 @@ pub struct CorrectionStage {
     acc_nodes: usize,
     /// Nodes between time updates without AS samples.
     cadence: usize,
+    /// NIS of the judged and used AS samples (the run report's consistency check).
+    nis: NisStats,
 }
 
 impl CorrectionStage {
@@ -182,6 +184,7 @@ impl CorrectionStage {
             acc_dt_s: 0.0,
             acc_nodes: 0,
             cadence: cadence.max(1),
+            nis: NisStats::default(),
         }
     }
 
@@ -195,6 +198,12 @@ impl CorrectionStage {
     #[must_use]
     pub fn bias_rad_s(&self) -> Vec3 {
         self.observer.bias_rad_s()
+    }
+
+    /// NIS of the AS samples judged so far (module docs of [`NisStats`]).
+    #[must_use]
+    pub fn nis_stats(&self) -> NisStats {
+        self.nis
     }
 
     /// AS samples lost: queue full (`.0`), and samples no node could use (before the first node of a
@@ -331,21 +340,27 @@ impl CorrectionStage {
     fn correct_with(&mut self, t: f64, qm: Quat, r: &Mat3, att: &mut Attitude, counters: &mut Counters) -> bool {
         let gap = self.force_reacquire || (t - self.last_correction_t > self.gap_reset_s && self.ever_corrected);
         let delta = error_vector(&att.q, &qm);
+        // Before any update: the innovation covariance P11 + R of this sample.
+        let nis = self.observer.nis_with(delta, r);
         // Coupled covariance: the first sample after a gap is a Kalman update of the propagated
         // covariance if it passes its gate (its P12 carries the drift's bias information).
         let kalman_after_gap = gap
             && !self.force_reacquire
             && self.observer.model() == CovarianceModel::Coupled
             && self.gap_update_chi2 > 0.0
-            && self.observer.nis_with(delta, r) <= self.gap_update_chi2;
+            && nis <= self.gap_update_chi2;
         if kalman_after_gap && self.apply(t, delta, qm, r, att, counters) {
+            self.nis.record(nis, true);
             self.reset_candidate = None;
             return true;
         }
         if gap {
+            self.nis.record(nis, false);
             return self.reset_after_gap(delta, qm, r, att, counters);
         }
-        if self.apply(t, delta, qm, r, att, counters) {
+        let used = self.apply(t, delta, qm, r, att, counters);
+        self.nis.record(nis, used);
+        if used {
             self.reset_candidate = None;
             self.rejections = 0;
             return true;

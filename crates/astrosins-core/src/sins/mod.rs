@@ -41,7 +41,7 @@ pub use config::{
     ConfigError, Integration, Mode, SinsConfig, GAP_UPDATE_CHI2, MAX_INCREMENT_RAD, MAX_STEPS_PER_INTERVAL,
 };
 pub use correct::STAR_CAPACITY;
-pub use output::{Counters, SinsEstimate, OUTPUT_CAPACITY};
+pub use output::{Counters, NisStats, SinsEstimate, OUTPUT_CAPACITY};
 
 use crate::correct::luenberger::Luenberger;
 use crate::integrate::strapdown::Algorithm;
@@ -175,6 +175,12 @@ impl Sins {
     pub fn counters(&self) -> Counters {
         let (stars_dropped, stars_off_grid) = self.correct.stars_lost();
         Counters { output_overflows: self.output.dropped(), stars_dropped, stars_off_grid, ..self.counters }
+    }
+
+    /// NIS of the AS samples judged so far ([`NisStats`]).
+    #[must_use]
+    pub fn nis_stats(&self) -> NisStats {
+        self.correct.nis_stats()
     }
 
     /// The current bias estimate [rad/s].

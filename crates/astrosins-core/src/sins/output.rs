@@ -66,6 +66,52 @@ pub struct Counters {
     pub output_overflows: u64,
 }
 
+/// Normalised innovation squared zᵀ(P11 + R)⁻¹z of the AS samples (z = δ, the error vector; P11 the
+/// propagated attitude covariance, R the sample's AS noise): sums and counts over the samples the
+/// observer judged (attitude known, on a route) and over those it used for a Kalman update. For a
+/// consistent filter the innovations are white with covariance P11 + R, so the NIS is χ²(3)
+/// distributed: mean 3 (Bar-Shalom, Li & Kirubarajan, *Estimation with Applications to Tracking and
+/// Navigation* (2001), §5.4.2, eq. 5.4.2-8).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NisStats {
+    /// Σ NIS over the samples used for an update (the gate passed).
+    pub used_sum: f64,
+    /// Samples used for an update.
+    pub used_count: u64,
+    /// Σ NIS over every judged sample (used, outliers, resets after a gap).
+    pub judged_sum: f64,
+    /// Samples judged.
+    pub judged_count: u64,
+}
+
+impl NisStats {
+    /// Records a judged sample's NIS (`used`: it updated the observer). A NIS that cannot be formed
+    /// (singular innovation covariance) is not counted.
+    pub fn record(&mut self, nis: f64, used: bool) {
+        if !nis.is_finite() {
+            return;
+        }
+        self.judged_sum += nis;
+        self.judged_count += 1;
+        if used {
+            self.used_sum += nis;
+            self.used_count += 1;
+        }
+    }
+
+    /// Mean NIS of the used samples (None without any).
+    #[must_use]
+    pub fn used_mean(&self) -> Option<f64> {
+        (self.used_count > 0).then(|| self.used_sum / self.used_count as f64)
+    }
+
+    /// Mean NIS of the judged samples (None without any).
+    #[must_use]
+    pub fn judged_mean(&self) -> Option<f64> {
+        (self.judged_count > 0).then(|| self.judged_sum / self.judged_count as f64)
+    }
+}
+
 /// The queue of estimates not yet read; a full queue drops its oldest estimate and counts it.
 #[derive(Clone, Debug, Default)]
 pub struct Output {
