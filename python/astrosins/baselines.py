@@ -256,11 +256,13 @@ def star_noise_body(star: StarData, star_noise_rad: float, heads: dict[int, Head
     return r
 
 
-def _decimate(t: F64, period_s: float | None) -> np.ndarray:
+def _decimate(t: F64, period_s: float | None, t_start_s: float = 0.0) -> np.ndarray:
+    """Rows on multiples of Tp counted from ``t_start_s``, the first gyro interval's start (DESIGN.md
+    §3: time tags on any epoch; t − t_start is exact in float64 when t ≤ 2·t_start, Sterbenz)."""
     if period_s is None:
         return np.ones(len(t), dtype=bool)
-    k = np.round(t / period_s)
-    return np.abs(t - k * period_s) <= TP_MATCH_TOL_S
+    d = t - t_start_s
+    return np.abs(d - np.round(d / period_s) * period_s) <= TP_MATCH_TOL_S
 
 
 def default_output_period_s(gyro: GyroData, star: StarData | None) -> float:
@@ -329,7 +331,8 @@ def run_mekf_detailed(
         smooth=smooth,
     )
     period = output_period_s if output_period_s is not None else config.output_period_s
-    keep = _decimate(out["t"], period if period is not None else default_output_period_s(gyro, star))
+    t_start = float(gyro.t[0]) - tq
+    keep = _decimate(out["t"], period if period is not None else default_output_period_s(gyro, star), t_start)
     name = "smoother" if smooth else "mekf"
     est = EstimateData(
         out["t"][keep],

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from astrosins import _native
 from astrosins import _toml as tomllib
-from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
+from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData, mean_period
 from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG, from_si
 from astrosins.validate import checked_inputs
 
@@ -32,6 +32,10 @@ CORE_DEFAULTS: dict[str, Any] = dict(_native.sins_defaults())
 #: gain schedule has no default constant pair).
 PAPER_G1 = 0.1
 PAPER_G2_PER_S = 0.004
+#: Two periods whose ratio is within this (relative) of a whole number are that multiple: periods
+#: measured from float64 tags on a large epoch carry ≈ 1e-9 of rounding (2.4e-7 s over 240 s at Unix
+#: time), a real star-tracker period that is not whole gyro periods is off by far more (≥ 1 µs of 0.25 s).
+CLOCK_RATIO_TOL = 1e-6
 #: The AS period without star data: the core's To.
 DEFAULT_TO_S: float = float(CORE_DEFAULTS["to_s"])
 
@@ -142,15 +146,17 @@ def infer_to_s(star: StarData | None, tq_s: float, integration: str = "strapdown
     t = np.asarray(star.t, dtype=np.float64)[np.asarray(star.valid, dtype=bool)]
     if len(t) < 2:
         return DEFAULT_TO_S
-    spacing = float(np.median(np.diff(np.sort(t))))
-    if integration == "pasted_cubic":
-        return max(1, round(spacing / tq_s)) * tq_s
+    spacing = mean_period(np.sort(t))
+    ratio = spacing / tq_s
+    if integration == "pasted_cubic" or abs(ratio - round(ratio)) <= CLOCK_RATIO_TOL * ratio:
+        # Whole gyro periods on one clock are exactly that (the float64 steps of the tags aside).
+        return max(1, round(ratio)) * tq_s
     return spacing
 
 
 def default_tp_s(to_s: float, tq_s: float) -> float:
     """The output period: the largest multiple of Tq not above To (at least 2·Tq)."""
-    return max(2, math.floor(to_s / tq_s + 1e-9)) * tq_s
+    return max(2, math.floor(to_s / tq_s * (1.0 + CLOCK_RATIO_TOL))) * tq_s
 
 
 def _native_kwargs(

@@ -20,6 +20,24 @@ from astrosins.units import ARCSEC_PER_RAD
 F64 = NDArray[np.float64]
 
 
+def mean_period(t: F64) -> float:
+    """The sampling period of increasing time tags: the span over the number of periods in it, each
+    spacing counted as the whole number of median spacings it holds (a gap of k missing samples is
+    k + 1 periods). Tags on a large epoch are quantized (float64 steps of 2.4e-7 s at Unix time
+    1.7e9 s), so one spacing, and their median, is only known to that step — 1e-5 of a 50 Hz period,
+    0.23 ms of clock drift over 240 s; the span over N periods to that step / N. NaN for fewer than
+    two tags; the median itself when it is not positive."""
+    t = np.asarray(t, dtype=np.float64)
+    if len(t) < 2:
+        return float("nan")
+    d = np.diff(t)
+    med = float(np.median(d))
+    if not med > 0:
+        return med
+    periods = float(np.sum(np.rint(d / med)))
+    return float((t[-1] - t[0]) / periods) if periods > 0 else med
+
+
 @dataclass(frozen=True)
 class GyroData:
     """IB output: ``dtheta[s]`` is the angle increment [rad], gyro axes, over ``(t[s] − Tq, t[s]]``."""
@@ -32,8 +50,8 @@ class GyroData:
 
     @property
     def tq_s(self) -> float:
-        """Sampling period Tq [s] (median spacing of the time tags)."""
-        return float(np.median(np.diff(self.t))) if len(self.t) > 1 else float("nan")
+        """Sampling period Tq [s]: :func:`mean_period` of the time tags."""
+        return mean_period(self.t)
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,10 @@ pub const REACQUIRE_GROSS_FACTOR: f64 = 10.0;
 /// MEKF's restart rule).
 pub const REACQUIRE_AFTER_REJECTIONS: u32 = 20;
 
+/// Two instants within this many float64 steps (ulp) of their magnitude are the same: a star tag and
+/// a gyro node computed as t_start + g·Tq agree to a few ulp on any epoch.
+pub const TIME_ULPS: f64 = 8.0;
+
 /// A valid AS sample waiting for the integration: measured attitude at `t_s`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Star {
@@ -231,7 +235,9 @@ impl CorrectionStage {
     /// None for the first node of a stretch, which takes only samples at its own time) up to the
     /// node, in time order. Older samples are counted as lost.
     pub fn stars_for_node(&mut self, t_prev_s: Option<f64>, t_node_s: f64) -> NodeStars {
-        let eps = 1e-6 * self.tq_s;
+        // Same instant: within 1e-6 Tq, or a few float64 steps of the time tag where those are
+        // coarser (2.4e-7 s at Unix time 1.7e9 s; tags on any epoch, DESIGN.md §3).
+        let eps = (1e-6 * self.tq_s).max(TIME_ULPS * f64::EPSILON * libm::fabs(t_node_s));
         let lower = t_prev_s.map_or(t_node_s - eps, |t| t + eps);
         self.processed_t = t_node_s + eps;
         let mut out = NodeStars::EMPTY;
