@@ -29,6 +29,7 @@ from astrosins.atomic import (  # re-exported: the writers of every module use t
     default_mode,
 )
 from astrosins.telemetry import F64, EstimateData, GyroData, StarData, TruthData
+from astrosins.validate import time_unit_problem
 
 __all__ = [
     "OutputPathError",
@@ -231,6 +232,9 @@ def read_gyro(path: str | Path) -> GyroData:
     if len(t) < 2:
         raise TelemetryError(f"{table.path}: {len(t)} data row; at least 2 are needed (Tq is their spacing)")
     _check_increasing(table, t)
+    unit = time_unit_problem(t)
+    if unit is not None:
+        raise TelemetryError(f"{table.path}, column t: {unit}")
     return GyroData(t, np.column_stack(d))
 
 
@@ -262,6 +266,9 @@ def read_star(path: str | Path) -> StarData:
     for hd in np.unique(head) if head is not None else [None]:
         idx = np.arange(len(t)) if hd is None else np.nonzero(head == hd)[0]
         _check_increasing(table, t, idx, "" if hd is None else f" within head {hd}")
+    unit = time_unit_problem(t if valid is None else t[valid], "star")
+    if unit is not None:
+        raise TelemetryError(f"{table.path}, column t: {unit}")
     return StarData.from_arrays(t, quat, valid, head)
 
 

@@ -16,6 +16,9 @@ What is accepted (docs/faults.md, "Python API"):
 * memory layout: anything numpy can index (Fortran order, strided views, big-endian, read-only);
   it is copied into C order, native byte order — a lossless conversion, so it is done, not refused;
 * shape: ``t`` 1-D, ``dtheta`` (N, 3) with N = len(t) ≥ 2, ``q`` (M, 4), ``valid``/``head`` (M,);
+* time in seconds: a gyro period longer than 1 s, a star period (valid rows) longer than 10 s is
+  refused, naming the unit the tags look like (a 32 Hz gyro tagged in milliseconds has a period of
+  31.25; :func:`time_unit_problem`);
 * values: finite everywhere, except the quaternion of an invalid star row (``valid`` False),
   which may hold anything as in a file; gyro time strictly increasing; star time never going
   backwards within a head (two samples retimed onto one gyro instant share it; a file's star
@@ -24,20 +27,54 @@ What is accepted (docs/faults.md, "Python API"):
 
 from __future__ import annotations
 
+import math
 from typing import Any, overload
 
 import numpy as np
 
-from astrosins.telemetry import F64, GyroData, StarData
+from astrosins.telemetry import F64, GyroData, StarData, mean_period
 
 #: Integers up to this magnitude convert to float64 exactly.
 MAX_EXACT_INT = 2**53
 #: Head indices are small integers (−1 = the combined AS).
 MAX_HEAD_INDEX = 2**31 - 1
+#: A gyro delivers increments at 1 Hz or faster (DESIGN.md §3: 32–200 Hz), a star tracker its
+#: quaternions at 0.1 Hz or faster (1–10 Hz): a longer period means a time column not in seconds.
+#: Periods down to 0.1 ms (10 kHz) and 10 ms (100 Hz) are plausible in seconds.
+GYRO_PERIOD_RANGE_S = (1e-4, 1.0)
+STAR_PERIOD_RANGE_S = (1e-2, 10.0)
+#: The unit a time column may be in by mistake, its symbol and its size in seconds.
+TIME_UNITS = (("milliseconds", "ms", 1e-3), ("microseconds", "µs", 1e-6), ("nanoseconds", "ns", 1e-9))
+#: Among the units that give a plausible period, the likeliest gives the one nearest 64 Hz (gyro),
+#: 4 Hz (star tracker).
+TYPICAL_PERIOD_S = {"gyro": 1.0 / 64.0, "star": 0.25}
 
 
 class InputArrayError(ValueError):
     """An array given to the API that the estimators cannot use; names the array and the index."""
+
+
+def time_unit_problem(t: F64, sensor: str = "gyro") -> str | None:
+    """Why the time tags ``t`` of a ``"gyro"`` or ``"star"`` stream are not seconds (their period
+    is longer than the slowest such sensor's), naming the likely unit; None when they may be."""
+    lo, hi = GYRO_PERIOD_RANGE_S if sensor == "gyro" else STAR_PERIOD_RANGE_S
+    period = mean_period(np.sort(np.asarray(t, dtype=np.float64)))
+    if not period > hi:
+        return None
+    fits = [
+        (abs(math.log(period * f / TYPICAL_PERIOD_S[sensor])), unit, sym, period * f)
+        for unit, sym, f in TIME_UNITS
+        if lo <= period * f <= hi
+    ]
+    slowest = "gyro (1 Hz)" if sensor == "gyro" else "star tracker (0.1 Hz)"
+    what = (
+        f"the {sensor} period is {period:.6g} (spacing of the time tags): {1.0 / period:.3g} Hz if in seconds, "
+        f"slower than any {slowest}"
+    )
+    if not fits:
+        return f"{what}; give t in seconds"
+    _, unit, sym, seconds = min(fits)
+    return f"{what}; t looks like {unit} ({period:.6g} {sym} = {1.0 / seconds:.4g} Hz): give t in seconds"
 
 
 def _index(name: str, flat: int, shape: tuple[int, ...]) -> str:
@@ -101,6 +138,9 @@ def check_gyro(gyro: GyroData, name: str = "gyro") -> GyroData:
     _finite(f"{name}.t", t)
     _finite(f"{name}.dtheta", d)
     _increasing(f"{name}.t", t)
+    unit = time_unit_problem(t)
+    if unit is not None:
+        raise InputArrayError(f"{name}.t: {unit}")
     return GyroData(t, d)
 
 
@@ -126,6 +166,9 @@ def check_star(star: StarData, name: str = "star") -> StarData:
     head = h.astype(np.int64)
     for hd in np.unique(head):
         _increasing(f"{name}.t", t, np.nonzero(head == hd)[0], f" within head {hd}", strict=False)
+    unit = time_unit_problem(t[valid], "star")
+    if unit is not None:
+        raise InputArrayError(f"{name}.t: {unit}")
     return StarData(t, q, valid, head)
 
 
