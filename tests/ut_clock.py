@@ -13,6 +13,8 @@ the steps of a tag, a node time t_start + g·Tq and their difference.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from typer.testing import CliRunner
@@ -116,7 +118,5 @@ def test_cli_refuses_a_millisecond_gyro_file_and_a_millisecond_star_file(tmp_pat
         )
         assert r.exit_code == EXIT_BAD_INPUT, r.output
         assert len(r.output.strip().splitlines()) == 1, r.output
-        import re
-
         assert re.search(says, r.output), r.output
         assert not out.exists()

@@ -33,6 +33,8 @@ app = typer.Typer(
 console = Console(stderr=True)
 
 EXIT_BAD_INPUT = 2
+#: ``estimate --strict``: the run report has a warning (the outputs are written).
+EXIT_WARNING = 3
 
 
 @contextlib.contextmanager
@@ -192,8 +194,12 @@ def estimate(
     calibration: Annotated[
         Path | None, typer.Option(help="Calibration JSON (from astrosins calibrate) applied to the gyro.")
     ] = None,
+    report: Annotated[
+        Path | None, typer.Option(help="Run report JSON to write (counts, noise used, NIS, warnings).")
+    ] = None,
+    strict: Annotated[bool, typer.Option("--strict", help="Exit 3 when the run report has any warning.")] = False,
 ) -> None:
-    """Estimate attitude, rate and bias from telemetry."""
+    """Estimate attitude, rate and bias from telemetry; prints the run report (docs/telemetry.md)."""
     from astrosins import config as cfg
     from astrosins import estimate as est_mod
     from astrosins import io
@@ -202,6 +208,10 @@ def estimate(
         if method not in est_mod.METHODS:
             raise ValueError(f"unknown method {method!r} (choose from {', '.join(est_mod.METHODS)})")
         io.check_output_file(out, inputs=(gyro, star, config, calibration))
+        if report is not None:
+            io.check_output_file(report, inputs=(gyro, star, config, calibration))
+            if report.resolve() == out.resolve():
+                raise ValueError(f"--report {report}: is also the --out estimate file; give another name")
         if star is None and initial_quaternion is None:
             raise ValueError("without --star, pure inertial propagation needs --initial-quaternion q0,q1,q2,q3")
         g = io.read_gyro(gyro)
@@ -215,10 +225,10 @@ def estimate(
             from astrosins import characterize as ch_mod
 
             learned = ch_mod.characterize(g, s)
-            conf = cfg.EstimatorConfig(noise=learned.noise)
-            noise_lines = [f"warning: {w}" for w in learned.warnings] + [ch_mod.summary_line(learned)]
+            conf = cfg.EstimatorConfig(noise=learned.noise, source="learned", notes=tuple(learned.warnings))
+            noise_line = ch_mod.summary_line(learned)
         else:
-            noise_lines = [f"noise: from {config}"]
+            noise_line = f"noise: from {config}"
         cal = None
         if calibration is not None:
             from astrosins.calibrate import read_calibration_json
@@ -237,11 +247,22 @@ def estimate(
 
             result = replace(result, epoch=epoch)
         io.write_estimate(out, result)
-    for line in noise_lines:
+        run_report = result.report
+        assert run_report is not None
+        if report is not None:
+            run_report.write_json(report)
+    # Plain stderr lines (no markup, no wrapping): a user greps them, the warnings first.
+    for line in run_report.warnings:
+        typer.echo(line, err=True)
+    typer.echo(noise_line, err=True)
+    for line in run_report.summary_lines():
         typer.echo(line, err=True)
     if info.get("retimed"):
         console.print(f"{star}: {info['retimed']} star samples retimed onto the gyro clock")
-    console.print(f"wrote {out}: {len(result)} estimates ({method})")
+    console.print(f"wrote {out}: {len(result)} estimates ({method})" + (f" and {report}" if report else ""))
+    if strict and run_report.warnings:
+        typer.echo(f"astrosins estimate: --strict: {len(run_report.warnings)} warning(s)", err=True)
+        raise typer.Exit(EXIT_WARNING)
 
 
 def _telemetry_epoch(gyro: Path) -> str:

@@ -38,6 +38,13 @@ COMPARE_COLUMNS: dict[str, str] = {
     "bias_settle_5pct_s": "bias settle 5 % [s]",
     "ns_per_sample": "cost [ns/gyro sample]",
 }
+#: The run report's key counts (:mod:`astrosins.runreport`) shown under the figures.
+REPORT_COLUMNS: dict[str, str] = {
+    "star_accepted": "star samples accepted",
+    "star_rejected": "star samples rejected",
+    "resets": "attitude resets",
+    "warnings": "run report warnings",
+}
 
 
 def segments_from_truth(tel: Telemetry) -> list[Segment]:
@@ -88,21 +95,26 @@ def compare(
 ) -> list[dict[str, Any]]:
     """Runs every estimator of :data:`~astrosins.estimate.METHODS` (or ``methods``) on the same
     telemetry; one row per method: ``method``, the :data:`COMPARE_COLUMNS` figures (NaN where the
-    pass has no truth or no known bias) and ``ns_per_sample`` (wall time of the estimator call per
-    gyro sample, best of :data:`TIMING_REPEATS`). With ``bound`` a last row ``"bound"`` holds
-    Farrenkopf's route attitude figure for the configured sensor noise (a steady-state optimum on
-    routes with the AS on: far below it is a bug, DESIGN §7)."""
+    pass has no truth or no known bias), ``ns_per_sample`` (wall time of the estimator call per
+    gyro sample, best of :data:`TIMING_REPEATS`) and the run report's :data:`REPORT_COLUMNS`. With
+    ``bound`` a last row ``"bound"`` holds Farrenkopf's route attitude figure for the configured
+    sensor noise (a steady-state optimum on routes with the AS on: far below it is a bug, DESIGN §7)."""
     conf = config if config is not None else EstimatorConfig()
     rows = []
     for method in methods or METHODS:
         best = math.inf
         est = None
-        for _ in range(TIMING_REPEATS):
+        report = None
+        for i in range(TIMING_REPEATS):
+            # The run report once (its checks are not the estimator's cost: the best time is a run without).
             t0 = time.perf_counter()
-            est = run(method, tel.gyro, tel.star, config=conf, calibration=calibration)
+            est = run(method, tel.gyro, tel.star, config=conf, calibration=calibration, report=i == 0)
             best = min(best, time.perf_counter() - t0)
-        assert est is not None
+            report = est.report if i == 0 else report
+        assert est is not None and report is not None
         row: dict[str, Any] = {"method": method}
+        row.update({k: float(report.samples[k]) for k in REPORT_COLUMNS if k in report.samples})
+        row["warnings"] = float(len(report.warnings))
         summ = summary_against_truth(est, tel)
         for key in COMPARE_COLUMNS:
             row[key] = float(summ.get(key, math.nan))
@@ -143,6 +155,8 @@ def compare_table(rows: list[dict[str, Any]], title: str = "Estimators on the sa
         table.add_column(r["method"], justify="right")
     for key, header in COMPARE_COLUMNS.items():
         table.add_row(escape(header), *(_fmt(r[key]) for r in rows))
+    for key, header in REPORT_COLUMNS.items():
+        table.add_row(escape(header), *(_fmt(r.get(key, math.nan)) for r in rows))
     return table
 
 

@@ -60,6 +60,10 @@ class EstimatorConfig:
     noise: SensorNoise = field(default_factory=SensorNoise.paper_default)
     sins: dict[str, Any] = field(default_factory=dict)
     mekf: dict[str, Any] = field(default_factory=dict)
+    #: Where the noise came from, for the run report: the file, ``"learned"`` from the telemetry
+    #: (``astrosins characterize``), or the defaults; ``notes``: what learning it had to warn about.
+    source: str = "defaults (the paper's sensors)"
+    notes: tuple[str, ...] = ()
 
 
 def _positive(where: str, key: str, value: Any) -> float:
@@ -127,6 +131,7 @@ def load_config(path: str | Path | None) -> EstimatorConfig:
         noise=noise_from_table(data.get("sensors", {}), str(path)),
         sins=dict(data.get("sins", {})),
         mekf=dict(data.get("mekf", {})),
+        source=str(path),
     )
     validate_tables(conf, str(path))
     return conf

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import _native, baselines, sins
+from astrosins import _native, baselines, runreport, sins
 from astrosins.config import EstimatorConfig
 from astrosins.telemetry import Calibration, EstimateData, GyroData, StarData
 from astrosins.validate import checked_inputs
@@ -129,8 +129,11 @@ def run(
     calibration: Calibration | None = None,
     initial_quaternion: np.ndarray | None = None,
     info: dict[str, Any] | None = None,
+    report: bool = True,
 ) -> EstimateData:
-    """Runs ``method`` (one of :data:`METHODS`) on the telemetry.
+    """Runs ``method`` (one of :data:`METHODS`) on the telemetry; the estimate carries its run
+    report in ``.report`` (:class:`astrosins.runreport.RunReport`: counts, noise used and its
+    source, NIS, warnings; ``report=False`` skips its checks, e.g. to time the estimator alone).
 
     Star time tags not on the gyro clock (tracker exposure instants) are first carried onto it by
     :func:`retime_star`: to the nearest gyro sample for the MEKF and smoother, to the SINS's To grid
@@ -152,7 +155,7 @@ def run(
     if info is not None:
         info["retimed"] = n_retimed
     if method == "sins":
-        return sins.run_sins(
+        est, counters = sins.run_sins_with_counters(
             gyro,
             star,
             sins.SinsConfig.from_toml(config.sins),
@@ -160,13 +163,33 @@ def run(
             calibration=calibration,
             initial_quaternion=initial_quaternion,
         )
-    if star is None:
-        raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
-    cfg = _mekf_with_sensor_heads(baselines.MekfConfig.from_toml(config.mekf), config)
-    if method == "mekf-gated" and cfg.max_update_rate_deg_s is None:
-        cfg = replace(cfg, max_update_rate_deg_s=sins.SinsConfig.from_toml(config.sins).rate_threshold_deg_s)
-    run_fn = baselines.run_smoother if method == "smoother" else baselines.run_mekf
-    return run_fn(gyro, star, cfg, noise=config.noise, calibration=calibration)
+        outcome = runreport.sins_outcome(counters, est) if report else None
+    else:
+        if star is None:
+            raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
+        cfg = _mekf_with_sensor_heads(baselines.MekfConfig.from_toml(config.mekf), config)
+        if method == "mekf-gated" and cfg.max_update_rate_deg_s is None:
+            cfg = replace(cfg, max_update_rate_deg_s=sins.SinsConfig.from_toml(config.sins).rate_threshold_deg_s)
+        res = baselines.run_mekf_detailed(
+            gyro, star, cfg, noise=config.noise, calibration=calibration, smooth=method == "smoother"
+        )
+        est = res.estimate
+        outcome = runreport.mekf_outcome(res.nis, res.outcome, res.sigma_bias, est, len(gyro)) if report else None
+    if outcome is None:
+        return est
+    rep = runreport.build(
+        method,
+        gyro,
+        star,
+        est,
+        outcome,
+        noise=config.noise,
+        noise_source=config.source,
+        calibration=calibration,
+        retimed=n_retimed,
+        notes=config.notes,
+    )
+    return replace(est, report=rep)
 
 
 def _mekf_with_sensor_heads(cfg: Any, config: EstimatorConfig) -> Any:

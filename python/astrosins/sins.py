@@ -209,8 +209,9 @@ def run_sins_with_counters(
     initial_quaternion: ArrayLike | None = None,
 ) -> tuple[EstimateData, dict[str, float]]:
     """As :func:`run_sins`, also returning the estimator's event counters (bad samples, resets, …;
-    integers) and the NIS sums of the AS samples it judged and used (``nis_judged_sum``,
-    ``nis_judged_count``, ``nis_used_sum``, ``nis_used_count``: ``astrosins_core::sins::NisStats``)."""
+    integers), the NIS sums of the AS samples it judged and used (``nis_judged_sum``,
+    ``nis_judged_count``, ``nis_used_sum``, ``nis_used_count``: ``astrosins_core::sins::NisStats``)
+    and the bias 1σ per axis of the last estimate (``final_bias_sigma_rad_s``)."""
     gyro, star, q0 = checked_inputs(gyro, star, initial_quaternion)
     cfg = config or SinsConfig()
     noise = noise or SensorNoise.paper_default()
@@ -241,6 +242,7 @@ def run_sins_with_counters(
     est = EstimateData(
         t=te, q=qe, omega=we, bias=be, method="sins", sigma=np.repeat(sig[:, :1], 3, axis=1), quality=quality
     )
+    counters["final_bias_sigma_rad_s"] = float(sig[-1, 1])
     return est, counters
 
 

@@ -9,13 +9,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from astrosins import _native
 from astrosins.units import ARCSEC_PER_RAD
+
+if TYPE_CHECKING:  # the report is made by a module above this one; only its type is named here
+    from astrosins.runreport import RunReport
 
 F64 = NDArray[np.float64]
 
@@ -106,6 +109,9 @@ class EstimateData:
     #: Per row: False where the estimator cannot vouch for the estimate (DESIGN.md §3 ``quality``:
     #: a gyro saturation not yet followed by a re-acquisition); None when the method has no flag.
     quality: NDArray[np.bool_] | None = None
+    #: What the run that made it saw and what a user must know (:class:`astrosins.runreport.RunReport`,
+    #: set by :func:`astrosins.estimate.run`); None for an estimate read from a file.
+    report: RunReport | None = field(default=None, compare=False, repr=False)
 
     def __len__(self) -> int:
         return len(self.t)
