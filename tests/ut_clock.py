@@ -101,7 +101,7 @@ def test_seconds_at_any_plausible_rate_are_accepted() -> None:
         checked_inputs(GyroData(1.7e9 + np.arange(1, 200) * period, np.zeros((199, 3))))
 
 
-def test_cli_refuses_a_millisecond_gyro_file_and_a_millisecond_star_file(tmp_path) -> None:
+def test_cli_refuses_a_millisecond_gyro_file_and_a_millisecond_star_file(tmp_path, fault_row) -> None:
     tel = simulate.simulate("paper", seed=1)
     io.write_gyro(tmp_path / "gyro_ms.csv", GyroData(tel.gyro.t * 1e3, tel.gyro.dtheta))
     io.write_gyro(tmp_path / "gyro.csv", tel.gyro)
@@ -120,3 +120,10 @@ def test_cli_refuses_a_millisecond_gyro_file_and_a_millisecond_star_file(tmp_pat
         assert len(r.output.strip().splitlines()) == 1, r.output
         assert re.search(says, r.output), r.output
         assert not out.exists()
+        stream = "gyro" if gyro.endswith("_ms.csv") else "star"
+        fault_row(
+            "readers and files",
+            f"{stream} time column in milliseconds (also µs, ns)",
+            f"{stream} period longer than the slowest {stream} ({'1 s' if stream == 'gyro' else '10 s'})",
+            r.output.strip(),
+        )
