@@ -80,7 +80,7 @@ def bias_sigma_table() -> list[str]:
     tels = {s: simulate.simulate("paper", seed=s) for s in (1, 2)}
     for span in SPANS_S:
         cells = []
-        for s, tel in tels.items():
+        for tel in tels.values():
             g, st = _first(tel, span)
             true, cal = config.noise_from_telemetry(tel), config.calibration_from_telemetry(tel)
             _, c = sins.run_sins_with_counters(g, st, noise=true, calibration=cal)
