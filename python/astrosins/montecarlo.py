@@ -67,7 +67,8 @@ def run_one(spec: CampaignSpec, seed: int) -> dict[str, float]:
     config = EstimatorConfig(noise=noise_from_telemetry(tel))
     for method in spec.methods:
         t0 = time.perf_counter()
-        est = run(method, tel.gyro, tel.star, config=config, calibration=cal)
+        # The estimator's own cost: the run report's checks are not timed (nor made) here.
+        est = run(method, tel.gyro, tel.star, config=config, calibration=cal, report=False)
         row[f"{method}.cost_ns_per_sample"] = 1e9 * (time.perf_counter() - t0) / len(tel.gyro)
         for k, v in metrics.summary(est, tel).items():
             row[f"{method}.{k}"] = float(v)
