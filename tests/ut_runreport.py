@@ -322,3 +322,20 @@ def test_cli_report_path_must_differ_from_the_inputs_and_the_estimate(tmp_path: 
         app, ["estimate", "--gyro", str(gyro), "--star", str(star), "--out", str(out), "--report", str(out)]
     )
     assert r.exit_code == 2 and not out.exists(), r.output
+
+
+def test_pure_inertial_propagation_reports_no_star_checks_and_no_warning(paper: Telemetry) -> None:
+    est = estimate.run(
+        "sins",
+        paper.gyro,
+        None,
+        config=EstimatorConfig(noise=true_noise(paper)),
+        calibration=config.calibration_from_telemetry(paper),
+        initial_quaternion=paper.truth.q[0],
+    )
+    rep = est.report
+    assert rep is not None and rep.warnings == ()
+    assert rep.nis is None and rep.rate_residual is None
+    assert rep.bias is not None and rep.bias["estimated"] is False
+    assert rep.samples["star_rows"] == 0 and rep.samples["gyro_used"] == len(paper.gyro)
+    assert json.loads(json.dumps(rep.to_json()))["samples"] == rep.samples
