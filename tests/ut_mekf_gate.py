@@ -90,6 +90,6 @@ def test_compare_includes_the_gated_mekf_by_default() -> None:
     conf = EstimatorConfig(noise=noise_from_telemetry(tel))
     rows = compare.compare(tel, config=conf, calibration=calibration_from_telemetry(tel))
     names = [r["method"] for r in rows]
-    assert names == ["sins", "mekf", "mekf-gated", "smoother", "bound"]
+    assert names == ["sins", "sins-paper", "mekf", "mekf-gated", "smoother", "bound"]
     gated = rows[names.index("mekf-gated")]
     assert gated["bias_rms_rel_pct"] < 5.0 and gated["att_rms_route_arcsec"] < 1.0

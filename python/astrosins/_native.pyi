@@ -167,6 +167,26 @@ def retime_star(
     bias_rad_s: Sequence[float],
 ) -> NDArray[np.float64]: ...
 
+# --- rates (the node-rate filter at given gyro nodes)
+def node_rates(
+    t_gyro: NDArray[np.float64],
+    dtheta: NDArray[np.float64],
+    t_rows: NDArray[np.float64],
+    *,
+    tq_s: float,
+    window: int,
+    rate_order: int,
+    causal: bool,
+    scale_error: float,
+    misalignment_rad: Sequence[float],
+) -> NDArray[np.float64]: ...
+
+# --- observer design (the paper's stationary Luenberger gains)
+def luenberger_double_pole_gains(tau_s: float, to_s: float) -> tuple[float, float]: ...
+def luenberger_steady_state_gains(
+    arw_rad_rt_s: float, rrw_rad_s_rt_s: float, star_noise_rad: float, to_s: float
+) -> tuple[float, float]: ...
+
 # --- noise (Allan deviation, star-tracker noise)
 def allan_variance(
     dtheta: NDArray[np.float64],

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import _native, sins
+from astrosins import _native, rates, sins
 from astrosins.telemetry import (
     F64,
     Calibration,
@@ -339,6 +339,9 @@ def run_mekf_detailed(
         method=name if config.max_update_rate_deg_s is None else f"{name}-gated",
         sigma=out["sigma"][keep],
     )
+    # Rows' ω̂: the shared rate filter (astrosins.rates), causal for the filter, centred for the
+    # smoother — not the core's interval mean extrapolated half a step (noisier than the raw gyro).
+    est = rates.with_node_rate(est, gyro, cal, causal=not smooth)
     outcome = np.array([_OUTCOMES.get(int(c), "unused") for c in out["outcome"]], dtype=object)
     return MekfResult(est, out["nis"], outcome, out["cov"][keep], out["sigma_bias"][keep], float(out["core_s"]))
 

@@ -146,15 +146,20 @@ def validate_tables(conf: EstimatorConfig, where: str) -> None:
 
 
 def noise_from_telemetry(tel: Telemetry) -> SensorNoise:
-    """The noise a simulated pass was generated with (its ``meta``), for tuning on known sensors.
-    The RRW is at least the default's (a bias held exactly constant still needs a small allowance);
-    unset (recorded telemetry) → ``ValueError`` naming the missing fields."""
+    """The noise a simulated pass was generated with (its ``meta``), for tuning on known sensors —
+    the same model for every estimator: ARW, RRW, the combined AS noise and its growth with the body
+    rate (the heads' ``rate_noise_gain_per_deg_s``, the largest when they differ). The RRW is at least
+    the default's (a bias held exactly constant still needs a small allowance); unset (recorded
+    telemetry) → ``ValueError`` naming the missing fields."""
     m = tel.meta
     m.require("tq_s", "gyro_noise_rad", "star_noise_rad", what="the sensor noise of a pass")
     assert m.tq_s is not None and m.gyro_noise_rad is not None and m.star_noise_rad is not None
     floor = SensorNoise.paper_default().rrw_rad_s_rt_s
     rrw = m.rrw_rad_s_rt_s if m.rrw_rad_s_rt_s is not None else floor
-    return SensorNoise(m.gyro_noise_rad / math.sqrt(m.tq_s), max(rrw, floor), m.star_noise_rad)
+    gain = max((h.rate_noise_gain_per_deg_s for h in m.heads), default=0.0)
+    return SensorNoise(
+        m.gyro_noise_rad / math.sqrt(m.tq_s), max(rrw, floor), m.star_noise_rad, star_rate_noise_gain_per_deg_s=gain
+    )
 
 
 def calibration_from_telemetry(tel: Telemetry) -> Calibration:

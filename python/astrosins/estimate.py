@@ -1,6 +1,7 @@
-"""One entry point for every estimator on the same telemetry: SINS, MEKF, rate-gated MEKF, RTS smoother.
+"""One entry point for every estimator on the same telemetry: SINS (ours and the paper's scheme as
+written), MEKF, rate-gated MEKF, RTS smoother.
 
-The estimators themselves live in :mod:`astrosins.sins` (the paper's method) and
+The estimators themselves live in :mod:`astrosins.sins` (the SINS core, both schemes) and
 :mod:`astrosins.baselines` (MEKF, smoother); this module only dispatches and parses user input.
 """
 
@@ -30,7 +31,12 @@ UNIT_NORM_TOL = 1e-6
 #: ``"mekf-gated"`` is the MEKF updating only while |ω̂| ≤ the SINS's correction threshold
 #: (``SinsConfig.rate_threshold_deg_s`` of the ``[sins]`` table, unless ``[mekf]`` sets
 #: ``max_update_rate_deg_s``): the like-for-like comparison with the SINS (docs/baselines.md §1).
-METHODS = ("sins", "mekf", "mekf-gated", "smoother")
+#: ``"sins-paper"`` is the paper's scheme as written (stationary Luenberger gains, SG-filtered
+#: increments through the pasted cubic, no reset or outlier gate; :func:`astrosins.sins.paper_config`),
+#: ``"sins"`` the project's estimator (docs/sins.md; what each change buys: docs/accuracy-paper.md).
+METHODS = ("sins", "sins-paper", "mekf", "mekf-gated", "smoother")
+#: The methods that run the SINS core (the AS samples are used where they fall, not retimed).
+SINS_METHODS = ("sins", "sins-paper")
 
 
 def parse_quaternion(text: str | Sequence[float]) -> np.ndarray:
@@ -143,7 +149,7 @@ def run(
     n_retimed = 0
     # The SINS uses every AS sample where it falls (carried to the next gyro node with its own
     # integration); the MEKF and smoother update at gyro samples, so theirs are retimed first.
-    if method != "sins" and star is not None and len(star) and len(gyro) >= 2:
+    if method not in SINS_METHODS and star is not None and len(star) and len(gyro) >= 2:
         to_grid = None
         n_retimed = int(np.count_nonzero(_retime_targets(gyro, star, to_grid)[1]))
         if n_retimed:
@@ -151,15 +157,14 @@ def run(
             log.info("%s: %d star samples retimed onto the gyro clock", method, n_retimed)
     if info is not None:
         info["retimed"] = n_retimed
-    if method == "sins":
-        return sins.run_sins(
-            gyro,
-            star,
-            sins.SinsConfig.from_toml(config.sins),
-            noise=config.noise,
-            calibration=calibration,
-            initial_quaternion=initial_quaternion,
+    if method in SINS_METHODS:
+        sins_cfg = sins.SinsConfig.from_toml(config.sins)
+        if method == "sins-paper":
+            sins_cfg = sins.paper_config(gyro, star, sins_cfg)
+        est = sins.run_sins(
+            gyro, star, sins_cfg, noise=config.noise, calibration=calibration, initial_quaternion=initial_quaternion
         )
+        return replace(est, method=method)
     if star is None:
         raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
     cfg = _mekf_with_sensor_heads(baselines.MekfConfig.from_toml(config.mekf), config)

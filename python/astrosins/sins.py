@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from astrosins import _native
+from astrosins import _native, rates
 from astrosins import _toml as tomllib
 from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
 from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG, from_si
@@ -34,6 +34,27 @@ PAPER_G1 = 0.1
 PAPER_G2_PER_S = 0.004
 #: The AS period without star data: the core's To.
 DEFAULT_TO_S: float = float(CORE_DEFAULTS["to_s"])
+#: Time constant [s] of the double pole of the paper's stationary observer (``sins-paper``,
+#: :func:`paper_config`). The paper gives no gains, only the requirement "bias restored by 60 s": a
+#: critically damped loop restores a bias step to 5 % in 4.74 τ without noise, and its stationary
+#: bias noise falls as 1/√τ (σ_b ≈ σ_v/(2√τ) per axis). τ = 10 s is the slowest round value whose
+#: noise-free transient at 60 s (1.7 % of |b|) is at the level of that noise (1.5 % of |b| on the
+#: paper's scenario); the sweep of τ is measured in docs/accuracy-paper.md (scripts/accuracy_paper.py).
+PAPER_OBSERVER_TAU_S = 10.0
+#: What ``sins-paper`` fixes (the paper's scheme, §4–7): the SG-filtered increments integrated through
+#: the pasted cubic per To (Dormand–Prince 5(4) of the MRP kinematics), constant gains (their covariance
+#: is the per-axis Joseph recursion), no attitude reset after gaps, no outlier gate, no spike screen.
+#: The 0.5 °/s correction threshold and the bias forecast are the paper's and stay as configured.
+PAPER_SCHEME: dict[str, Any] = {
+    "integration": "pasted_cubic",
+    "sg_in_integration": True,
+    "gains": "constant",
+    "covariance": "per_axis",
+    "gap_reset_s": 1e9,
+    "gate_sigma": 0.0,
+    "max_angular_accel_deg_s2": 0.0,
+    "mode": "smoothed",
+}
 
 
 @dataclass(frozen=True)
@@ -127,11 +148,11 @@ def _check_type(key: str, value: Any, default: Any) -> None:
         raise ValueError(f"[sins] {key} = {value!r} must be {want}")
 
 
-def default_sg_window(tq_s: float) -> int:
-    """The odd SG window spanning about 0.5 s (at most 33 samples, at least 5)."""
-    n = round(0.5 / tq_s)
-    w = n + 1 if n % 2 == 0 else n
-    return max(5, min(33, w))
+def default_sg_window(tq_s: float, mode: str = "smoothed") -> int:
+    """The odd SG window spanning about 0.5 s (at most 33 samples, at least 5); in real-time mode the
+    causal rate's ≈ 0.75 s (an end-point derivative needs the longer window to stay at the raw gyro's
+    noise; :func:`astrosins.rates.window_for`)."""
+    return rates.window_for(tq_s, causal=mode == "realtime")
 
 
 def infer_to_s(star: StarData | None, tq_s: float, integration: str = "strapdown") -> float:
@@ -153,6 +174,30 @@ def default_tp_s(to_s: float, tq_s: float) -> float:
     return max(2, math.floor(to_s / tq_s + 1e-9)) * tq_s
 
 
+def paper_gains(to_s: float, tau_s: float = PAPER_OBSERVER_TAU_S) -> tuple[float, float]:
+    """(g1, g2 [1/s]) of the paper's stationary observer: a critically damped double pole of time
+    constant ``tau_s`` at the correction period To (``luenberger::double_pole_gains``)."""
+    g1, g2 = _native.luenberger_double_pole_gains(float(tau_s), float(to_s))
+    return float(g1), float(g2)
+
+
+def paper_config(
+    gyro: GyroData,
+    star: StarData | None,
+    base: SinsConfig | None = None,
+    *,
+    tau_s: float = PAPER_OBSERVER_TAU_S,
+) -> SinsConfig:
+    """The paper's scheme as written (``--method sins-paper``): :data:`PAPER_SCHEME` over ``base``
+    (the ``[sins]`` table: clocks, SG window, threshold, forecast), with the stationary gains of
+    :func:`paper_gains` for the To of the data (inferred as :func:`run_sins` does)."""
+    cfg = base or SinsConfig()
+    tq = cfg.tq_s if cfg.tq_s is not None else gyro.tq_s
+    to = cfg.to_s if cfg.to_s is not None else infer_to_s(star, tq, "pasted_cubic")
+    g1, g2 = paper_gains(to, tau_s)
+    return dataclasses.replace(cfg, **PAPER_SCHEME, g1=g1, g2_per_s=g2)
+
+
 def _native_kwargs(
     cfg: SinsConfig, tq_s: float, to_s: float, noise: SensorNoise, cal: Calibration, q0: np.ndarray | None
 ) -> dict[str, Any]:
@@ -160,7 +205,7 @@ def _native_kwargs(
         "tq_s": tq_s,
         "to_s": to_s,
         "tp_s": default_tp_s(to_s, tq_s) if cfg.tp_s is None else cfg.tp_s,
-        "sg_window": int(cfg.sg_window) if cfg.sg_window is not None else default_sg_window(tq_s),
+        "sg_window": int(cfg.sg_window) if cfg.sg_window is not None else default_sg_window(tq_s, cfg.mode),
         "sg_order": int(cfg.sg_order),
         "sg_in_integration": bool(cfg.sg_in_integration),
         "dp5_substeps": int(cfg.dp5_substeps),

@@ -9,6 +9,8 @@ mod baselines;
 mod calib;
 mod math;
 mod noise;
+mod observer;
+mod rates;
 mod retime;
 mod sim;
 mod sins;
@@ -24,6 +26,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     baselines::register(m)?;
     calib::register(m)?;
     retime::register(m)?;
+    rates::register(m)?;
+    observer::register(m)?;
     noise::register(m)?;
     Ok(())
 }

@@ -113,6 +113,21 @@ pub fn steady_state(noise: &NoiseModel, to_s: f64, max_iter: usize, rel_tol: f64
     (g, obs.covariance())
 }
 
+/// The paper's stationary observer (§7) by pole placement — what makes it a Luenberger observer; the
+/// paper gives no gains. Per axis, with the correction at t_k (`θ ← θ − g1 δ`, `β ← β − g2 δ`) and
+/// the attitude error then integrating the bias error over To (`θ_{k+1} = θ⁺ + To β⁺`), the error
+/// dynamics have the characteristic polynomial z² − (2 − g1 − To g2) z + (1 − g1). A double pole at
+/// z = p = e^{−To/τ} (critically damped, time constant τ) gives
+/// `g1 = 1 − p²`, `g2 = (1 − p)²/To` [1/s]. Returns (g1, g2); None unless τ > 0 and To > 0, finite.
+#[must_use]
+pub fn double_pole_gains(tau_s: f64, to_s: f64) -> Option<(f64, f64)> {
+    if !(tau_s.is_finite() && tau_s > 0.0 && to_s.is_finite() && to_s > 0.0) {
+        return None;
+    }
+    let p = libm::exp(-to_s / tau_s);
+    Some((1.0 - p * p, (1.0 - p) * (1.0 - p) / to_s))
+}
+
 /// The outcome of one correction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Correction {

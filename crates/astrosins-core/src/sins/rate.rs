@@ -50,6 +50,28 @@ impl NodeRate {
         Ok(Self { nodes, causal, kernels })
     }
 
+    /// The rate filter for a rate polynomial of order `rate_order` over `window` nodes: the SG
+    /// derivative of an angle polynomial one degree higher (the paper's SG order counts the rate's
+    /// degree, §4).
+    ///
+    /// # Errors
+    /// The SG coefficients cannot be formed.
+    pub fn for_rate_order(window: usize, rate_order: usize, causal: bool) -> Result<Self, SavGolError> {
+        Self::new(window, rate_order + 1, causal)
+    }
+
+    /// ω̂_raw [rad/s] at each node of `nodes` from a whole record of calibrated increments `incr`
+    /// (increment s over (t_start + s·Tq, t_start + (s + 1)·Tq], node g at t_start + g·Tq), written
+    /// into `out` (as many as `nodes`; nodes beyond the record are clamped to its end). The batch
+    /// form of [`NodeRate::rate_at`]: the rates of another estimator's output rows.
+    pub fn rates_at(&self, nodes: &[u64], incr: &[Vec3], tq_s: f64, out: &mut [Vec3]) {
+        let count = incr.len() as u64;
+        let get = |s: u64| incr.get(s as usize).copied().unwrap_or([0.0; 3]);
+        for (o, &g) in out.iter_mut().zip(nodes) {
+            *o = self.rate_at(g.min(count), count, tq_s, get);
+        }
+    }
+
     /// Increments after node g that the rate at g needs (the latency of the rate in samples).
     #[must_use]
     pub fn look_ahead(&self) -> u64 {
