@@ -92,6 +92,12 @@ def numpy_mekf(tel: Telemetry, noise: SensorNoise, cal: Calibration) -> np.ndarr
     """An independent NumPy implementation of the MEKF equations of docs/baselines.md §1 (6×6 arrays,
     one sample at a time; star samples on the gyro clock, the first one initialises), for
     cross-checks and the speed comparison of benches/bench_baselines.py. Returns Λ̂ at the gyro times."""
+    return numpy_mekf_with_bias(tel, noise, cal)[0]
+
+
+def numpy_mekf_with_bias(tel: Telemetry, noise: SensorNoise, cal: Calibration) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`numpy_mekf` with b̂ [rad/s] at the gyro times too: (Λ̂ (N, 4), b̂ (N, 3)); the independent
+    baseline beside the generated tables (scripts/accuracy_paper.py)."""
     tq = tel.gyro.tq_s
     s_delta = att.to_dcm(att.from_rotvec(np.asarray(cal.misalignment_rad))).T
     corr = s_delta.T / (1.0 - cal.scale_error)
@@ -109,6 +115,7 @@ def numpy_mekf(tel: Telemetry, noise: SensorNoise, cal: Calibration) -> np.ndarr
     i_prev = None
     star_idx = {round(t / tq): i for i, t in enumerate(tel.star.t)}
     out = np.empty((len(tel.gyro), 4))
+    out_b = np.empty((len(tel.gyro), 3))
     for k, (t, d) in enumerate(zip(tel.gyro.t, tel.gyro.dtheta, strict=True)):
         i_k = corr @ d
         a = i_k + b * tq
@@ -140,4 +147,5 @@ def numpy_mekf(tel: Telemetry, noise: SensorNoise, cal: Calibration) -> np.ndarr
             q = att.normalize(att.multiply(q, att.from_rotvec(dx[:3])))
             b = b + dx[3:]
         out[k] = q
-    return out
+        out_b[k] = b
+    return out, out_b
