@@ -5,10 +5,11 @@ README.md): every figure a median over seeds with its spread, written between th
     .venv/bin/python scripts/accuracy_paper.py [--seeds 20] [--blocks NAME,...] [--check]
 
 Blocks: ``paper-ladder`` (``sins-paper`` → ``sins`` one change at a time, four scenarios, the true
-calibration), ``paper-without`` (``sins`` with one change undone), ``paper-tau`` (the stationary observer's time constant), ``paper-drift`` (noise-free
-integration on the paper's motion), ``rates`` (every estimator's rate, causal and centred, beside the
-raw gyro), ``readme-headline`` and ``readme-ladder`` (README). ``--check`` regenerates and compares
-instead of writing (exit 1 on a difference).
+calibration), ``paper-without`` (``sins`` with one change undone), ``paper-tau`` (the stationary
+observer's time constant), ``paper-drift`` (noise-free integration on the paper's motion), ``rates``
+(every estimator's rate, causal and centred, beside the raw gyro), ``readme-headline`` and
+``readme-ladder`` (README). ``--check`` regenerates and compares instead of writing (exit 1 on a
+difference).
 """
 
 from __future__ import annotations
@@ -186,6 +187,10 @@ def ladder_results(runs: Runs, i: int) -> list[tuple[str, str, list[dict[str, fl
     return table
 
 
+def cells(r: list[dict[str, float]], keys: list[tuple[str, str, str]]) -> str:
+    return " | ".join(spread([x[k] for x in r], f) for k, _, f in keys)
+
+
 def restored(r: list[dict[str, float]]) -> str:
     return f"{sum(x['bias_settle_5pct_s'] <= PAPER_SETTLE_S for x in r)}/{len(r)}"
 
@@ -258,7 +263,8 @@ def block_tau(runs: Runs) -> str:
         f"for the sensor noise (`luenberger::steady_state`) used as constants; {runs.seeds} seeds, median "
         "(min–max); the rest of the scheme as `sins-paper`.",
         "",
-        "| set | gains | g1 | g2 [1/s] | restored by 60 s | bias within 5 % [s] | bias RMS ≥ 60 s [%] | att. routes [″] |",
+        "| set | gains | g1 | g2 [1/s] | restored by 60 s | bias within 5 % [s] | bias RMS ≥ 60 s [%] "
+        "| att. routes [″] |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for i in (0, 1):
@@ -490,7 +496,8 @@ def block_readme_headline(runs: Runs) -> str:
     d_p = drift["sins-paper (pasted cubic of the SG-filtered increments)"][0]
     pad = " | " * (len(HEADLINE_METHODS) - 2)
     out.append(
-        f"| integration drift, noise-free, max over 240 s at 64 Hz [″] | 0.00025 (720 s) | {d_s:.2g} | {d_p:.2g}{pad} | |"
+        "| integration drift, noise-free, max over 240 s at 64 Hz [″] | 0.00025 (720 s) "
+        f"| {d_s:.2g} | {d_p:.2g}{pad} | |"
     )
     return "\n".join(out)
 

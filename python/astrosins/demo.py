@@ -2,8 +2,9 @@
 
 simulate → SINS and MEKF on the raw telemetry → offline calibration (m, Δ) → every estimator of
 :data:`astrosins.estimate.METHODS` (the SINS, the paper's scheme as written ``sins-paper``, the MEKF,
-the MEKF rate-gated like the SINS ``mekf-gated``, the RTS smoother) with the calibration applied → errors against truth beside the paper's figures and the
-analytic bound → figures (the paper's Figs. 6–9), HTML report, CCSDS AEM, estimate files.
+the MEKF rate-gated like the SINS ``mekf-gated``, the RTS smoother) with the calibration applied →
+errors against truth beside the paper's figures and the analytic bound → figures (the paper's
+Figs. 6–9), HTML report, CCSDS AEM, estimate files.
 """
 
 from __future__ import annotations
