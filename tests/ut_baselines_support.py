@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from astrosins import attitude as att
 from astrosins.telemetry import (
@@ -50,7 +51,8 @@ def constant_rate_pass(
     def q_at(tt: np.ndarray) -> np.ndarray:
         return att.multiply(np.broadcast_to(q0, (len(tt), 4)), att.from_rotvec(np.outer(tt, w)))
 
-    s_delta = att.to_dcm(att.from_rotvec(np.asarray(misalignment_arcsec) * RAD_PER_ARCSEC)).T
+    # S^Δ = C(Λ^Δ)ᵀ from scipy (independent of the package's quaternion code: a transposed matrix fails).
+    s_delta = Rotation.from_rotvec(np.asarray(misalignment_arcsec) * RAD_PER_ARCSEC).as_matrix().T
     body = np.broadcast_to((w - b) * tq_s, (n, 3))
     dtheta = (1.0 - scale_error) * body @ s_delta.T + rng.normal(scale=gyro_noise_arcsec * RAD_PER_ARCSEC, size=(n, 3))
     t_star = np.concatenate([[0.0], t[star_every - 1 :: star_every]])

@@ -1,11 +1,11 @@
 """Scenario-level effect of the MEKF rate gate (docs/baselines.md §1, "Rate gate"):
 
 - the paper's scenario with the *true* calibration: the gated MEKF and the SINS correct on the same
-  samples (|ω̂| ≤ 0.5 °/s) and reach comparable bias RMS (measured over 20 seeds: median SINS/gated
-  ratio 1.08, per seed 0.79–1.65; the ungated MEKF is within ≈ 5 % of the gated one here);
+  samples (|ω̂| ≤ 0.5 °/s), and the SINS's default observer is the MEKF's error-state filter
+  (coupled covariance, docs/sins.md): their bias RMS agree by construction, so the test checks that
+  the construction holds — the two differ only by the integration and the output rows;
 - ``agile`` with the *estimated* calibration (3–8″ misalignment error left): the ungated MEKF absorbs
-  the residual calibration error × maneuver rate into b̂ (DESIGN.md §7); the gated one does not
-  (measured over 12 seeds: median bias RMS 1.08 % gated, 3.5 % ungated, ungated up to 15 %).
+  the residual calibration error × maneuver rate into b̂ (DESIGN.md §7); the gated one does not.
 """
 
 from __future__ import annotations
@@ -20,14 +20,19 @@ from astrosins.simulate import simulate
 
 PAPER_SEEDS = range(8100, 8110)
 AGILE_SEEDS = range(8200, 8208)
-# SINS/gated-MEKF bias RMS: per seed the ratio spreads by ≈ 0.2 (1σ); the median of 10 seeds by ≈ 0.08.
-# "Comparable" = the median within 1 ± 0.25 (≈ 3σ of that spread around the measured 1.08).
-COMPARABLE_RATIO = (0.75, 1.33)
-# On agile the gated filter's bias stays at the SINS's ≈ 1 % level (measured max 1.25 % over 12 seeds).
+# SINS/gated-MEKF bias RMS: one filter on the same samples, so the median of 10 seeds is 1 to within
+# the integration's share (strapdown vs the MEKF's, ≪ 1 % of the bias error): within 1 %. Per seed the
+# project's goal (docs/sins.md): ≤ 1.10.
+SAME_FILTER_MEDIAN_TOL = 0.01
+PER_SEED_RATIO_MAX = 1.10
+# On agile the residual calibration error absorbed by an ungated filter is δΔ × ω̄ ≈ 4″ × 3.5 °/s
+# ≈ 0.25 ″/s ≈ 10 % of |b|, against a noise level of ≈ 1 % (the SINS's): the gated filter stays below
+# the noise level plus a tenth of that (2 %), and the ungated one's mean is at least twice the gated
+# one's (what separates "absorbs" from "does not" whatever the seed mix).
 AGILE_GATED_MAX_PCT = 2.0
-# "Far below": the ungated filter's mean bias RMS at least twice the gated one's (measured ≈ 6×).
 AGILE_FAR_BELOW_FACTOR = 2.0
-# Per seed the gate never costs more than sampling noise (measured gated ≤ ungated on every seed).
+# Per seed the gate may cost at most sampling noise: the gated filter drops the maneuver samples, a
+# few per cent of the bias information (the maneuvers are short against the routes).
 AGILE_PER_SEED_SLACK = 1.15
 
 
@@ -45,8 +50,10 @@ def test_gated_mekf_and_sins_have_comparable_bias_on_the_paper_scenario() -> Non
         tel = simulate(None, seed=seed)
         rows.append(_bias_pct(tel, calibration_from_telemetry(tel), ("sins", "mekf-gated")))
     r = np.asarray(rows)
-    ratio = float(np.median(r[:, 0] / r[:, 1]))
-    assert COMPARABLE_RATIO[0] <= ratio <= COMPARABLE_RATIO[1], f"median SINS/gated = {ratio:.2f}"
+    ratios = r[:, 0] / r[:, 1]
+    ratio = float(np.median(ratios))
+    assert abs(ratio - 1.0) <= SAME_FILTER_MEDIAN_TOL, f"median SINS/gated = {ratio:.4f}"
+    assert ratios.max() <= PER_SEED_RATIO_MAX, ratios
 
 
 def test_gated_mekf_bias_is_far_below_the_ungated_on_agile() -> None:

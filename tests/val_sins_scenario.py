@@ -10,15 +10,18 @@ from __future__ import annotations
 
 import math
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from astrosins import attitude as att
 from astrosins import baselines, metrics
 from astrosins import simulate as simulate_mod
 from astrosins.config import calibration_from_telemetry, noise_from_telemetry
 from astrosins.sins import SinsConfig, run_sins
-from astrosins.telemetry import Telemetry
+from astrosins.telemetry import EstimateData, Telemetry
 from astrosins.units import ARCSEC_PER_RAD
 
 SEEDS = (1, 2, 3, 4, 5)
@@ -108,22 +111,38 @@ def test_against_the_mekf_on_the_same_data() -> None:
     assert float(np.median(ra)) <= 1.20, ra
 
 
+def _raw_gyro_rates(tel: Telemetry, est: EstimateData, centred: bool) -> EstimateData:
+    """The raw gyro's rate at the estimate rows, plus the row's b̂, written here with NumPy: the last
+    calibrated increment / Tq (latency 0) or the mean of the two around t (latency Tq)."""
+    cal = calibration_from_telemetry(tel)
+    s_delta_t = Rotation.from_rotvec(np.asarray(cal.misalignment_rad)).as_matrix()  # S^Δᵀ = C(Λ^Δ)
+    inc = tel.gyro.dtheta @ s_delta_t.T / (1.0 - cal.scale_error)
+    k = np.searchsorted(tel.gyro.t, est.t - 1e-7)
+    w = (inc[k] + inc[np.minimum(k + 1, len(inc) - 1)]) / 2.0 if centred else inc[k]
+    return replace(est, omega=w / tel.gyro.tq_s + est.bias)
+
+
 @pytest.mark.parametrize("scenario", [None, "agile"])
 def test_realtime_mode_has_the_smoothed_attitude_and_a_usable_rate(scenario: str | None) -> None:
     """Zero-latency real-time mode: the attitude integrates the same increments (boundaries exactly
     as in the smoothed mode, inside each interval a predictor that integrates every new increment
-    exactly), so its attitude accuracy is the smoothed one; its rate is a causal SG fit evaluated
-    at the sample time, noisier than the zero-phase one."""
+    exactly), so its attitude accuracy is the smoothed one; its rate is the causal rate filter at the
+    row time. Each rate is compared with the raw gyro at the same latency (computed here): the causal
+    one with the last increment (latency 0), the zero-phase one with the two increments around t
+    (latency Tq, the shortest centred raw rate)."""
     tel = simulate_mod.simulate(scenario, seed=3)
     kw = {"noise": noise_from_telemetry(tel), "calibration": calibration_from_telemetry(tel)}
     tp = float(tel.meta.tp_s)
-    s = metrics.summary(run_sins(tel.gyro, tel.star, SinsConfig(tp_s=tp), **kw), tel)  # type: ignore[arg-type]
-    r = metrics.summary(run_sins(tel.gyro, tel.star, SinsConfig(tp_s=tp, mode="realtime"), **kw), tel)  # type: ignore[arg-type]
+    est_s = run_sins(tel.gyro, tel.star, SinsConfig(tp_s=tp), **kw)  # type: ignore[arg-type]
+    est_r = run_sins(tel.gyro, tel.star, SinsConfig(tp_s=tp, mode="realtime"), **kw)  # type: ignore[arg-type]
+    s, r = metrics.summary(est_s, tel), metrics.summary(est_r, tel)
     # Same boundary attitudes; mid-interval estimates from the predictor: within 5 %.
     assert r["att_rms_route_arcsec"] <= 1.05 * s["att_rms_route_arcsec"], (r, s)
     assert r["att_rms_maneuver_arcsec"] <= 1.05 * s["att_rms_maneuver_arcsec"], (r, s)
-    # The causal rate is at most ~1.5× the raw gyro rate noise (σ per increment/Tq, norm), and
-    # the zero-phase smoothed one is better than it.
-    raw_rate = math.sqrt(3.0) * float(tel.meta.gyro_noise_rad) / float(tel.meta.tq_s) * ARCSEC_PER_RAD
-    assert r["rate_rms_route_arcsec_s"] < 1.5 * raw_rate and r["rate_rms_maneuver_arcsec_s"] < 1.5 * raw_rate, r
-    assert s["rate_rms_route_arcsec_s"] < r["rate_rms_route_arcsec_s"]
+    raw0 = metrics.summary(_raw_gyro_rates(tel, est_r, centred=False), tel)
+    raw1 = metrics.summary(_raw_gyro_rates(tel, est_s, centred=True), tel)
+    for kind in ("route", "maneuver"):
+        key = f"rate_rms_{kind}_arcsec_s"
+        assert r[key] < raw0[key], (kind, r[key], raw0[key])
+        assert s[key] < raw1[key], (kind, s[key], raw1[key])
+        assert s[key] < r[key], (kind, s[key], r[key])

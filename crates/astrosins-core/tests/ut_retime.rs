@@ -54,7 +54,8 @@ fn calibration_and_bias_are_applied() {
     let bias = [3e-5, -2e-5, 1e-5];
     let omega = [0.02, 0.01, -0.04];
     let (t, _, truth) = constant_rate(omega);
-    let m_g = mat3::scale(&cal.s_delta(), 1.0 - cal.scale_error);
+    // The data's S^Δ by Rodrigues' formula, independent of the core's (a transposed core matrix fails).
+    let m_g = mat3::scale(&common::s_delta_rodrigues(cal.misalignment_rad), 1.0 - cal.scale_error);
     let inc: Vec<Vec3> = t.iter().map(|_| mat3::mul_vec(&m_g, vec3::scale(vec3::sub(omega, bias), TQ))).collect();
     let span = GyroSpan::new(&t, &inc, &cal, bias).unwrap();
     let q = span.retime(0.7039, &truth(0.7039), 0.70, 0).unwrap();

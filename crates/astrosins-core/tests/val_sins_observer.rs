@@ -6,9 +6,9 @@
 mod common;
 
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::correct::luenberger::{steady_state, CovarianceModel, GainSchedule, NoiseModel};
+use astrosins_core::correct::luenberger::{double_pole_gains, steady_state, CovarianceModel, GainSchedule, NoiseModel};
 use astrosins_core::math::{attitude_error, vec3, Quat, Vec3, ARCSEC_PER_RAD};
-use astrosins_core::sins::{Sins, SinsConfig, SinsEstimate};
+use astrosins_core::sins::{Integration, Sins, SinsConfig, SinsEstimate};
 use common::{in_route, measure, paper_like, Motion, Sensors, ARCSEC};
 
 fn config_for(s: &Sensors) -> SinsConfig {
@@ -98,6 +98,23 @@ fn figures(est: &[SinsEstimate], m: &Motion, s: &Sensors) -> Figures {
     }
 }
 
+#[test]
+fn the_cores_s_delta_is_the_transposed_rodrigues_rotation() {
+    // S^Δ = C(Λ^Δ)ᵀ: the core's quaternion → DCM path against Rodrigues' formula written in the test
+    // helpers; a transposed core matrix differs by 2 sin|Δ| ≈ 2|Δ| in the off-diagonal terms.
+    for d in [[20.0, -30.0, 15.0], [-40.0, 25.0, 5.0], [3600.0, -1800.0, 900.0]] {
+        let delta = vec3::scale(d, ARCSEC);
+        let core = GyroCalibration { scale_error: 0.0, misalignment_rad: delta }.s_delta();
+        let indep = common::s_delta_rodrigues(delta);
+        for i in 0..3 {
+            for j in 0..3 {
+                // Both are rotations of entries ≤ 1 computed in a few operations: ≤ 4 ulps.
+                assert!((core[i][j] - indep[i][j]).abs() <= 4.0 * f64::EPSILON, "{d:?} [{i}][{j}]");
+            }
+        }
+    }
+}
+
 /// Goal: bias within 5 % by 30 s on every seed (half the paper's 60 s).
 const SETTLE_GOAL_S: f64 = 30.0;
 /// Relative bias RMS after 60 s: DESIGN §7 puts the optimum near 1 % at this gyro noise; 1.6 %
@@ -169,27 +186,48 @@ fn kalman_gains_converge_to_the_steady_state_gains() {
     assert!((k1 / g1 - 1.0).abs() < 0.5 && (k2 / g2 - 1.0).abs() < 0.5, "g1 {k1}/{g1}, g2 {k2}/{g2}");
 }
 
+/// The paper's stationary observer is the per-axis Luenberger loop, exactly: at rest (ω = 0), with exact
+/// increments and noise-free AS samples, the SINS's b̂ after each correction equals the analytic
+/// recursion x⁻_{k+1} = x⁺_k + To·β⁺_k, x⁺ = (1 − g1)x⁻, β⁺ = β − g2·x⁻ (x: truth relative to the
+/// estimate, β = b − b̂; x_0 = 0 from the first sample, β_0 = b), for the double-pole gains — in both
+/// of the paper's integrations and in the strapdown one.
 #[test]
-fn constant_gains_follow_the_paper_form() {
-    // The paper's stationary observer: a fast pair restores the bias but follows it noisily.
-    let s = Sensors::paper();
-    let m = paper_like();
-    let (gyro, star) = measure(&m, &s, 240.0, 11);
-    let mut cfg = config_for(&s);
-    // Double pole at τ = 5 s: g1 ≈ 2To/τ, g2 ≈ To/τ² (per To).
-    let tau = 5.0;
-    cfg.gains = GainSchedule::Constant { g1: 2.0 * s.to / tau, g2_per_s: 1.0 / (tau * tau) };
-    let (est, _) = run(&cfg, &gyro, &star, &|_| true, &|_, q| q);
-    let fc = figures(&est, &m, &s);
-    let (est, _) = run(&config_for(&s), &gyro, &star, &|_| true, &|_, q| q);
-    let fk = figures(&est, &m, &s);
-    println!(
-        "constant τ=5 s: bias RMS {:.2} %; Kalman schedule: {:.2} %",
-        100.0 * fc.bias_rms_rel,
-        100.0 * fk.bias_rms_rel
-    );
-    // DESIGN §7: the fast constant observer is several times noisier than the schedule.
-    assert!(fc.bias_rms_rel > 2.0 * fk.bias_rms_rel);
+fn constant_gains_are_the_papers_luenberger_loop() {
+    let mut s = Sensors::paper();
+    s.gyro_noise = 0.0;
+    s.star_noise = 0.0;
+    let still = Motion { elems: vec![], q0: Quat([0.8, 0.2, -0.4, 0.4]).normalized().unwrap() };
+    let (gyro, star) = measure(&still, &s, 120.0, 1);
+    let (g1, g2) = double_pole_gains(10.0, s.to).unwrap();
+    for (integration, filtered) in
+        [(Integration::PastedCubic, true), (Integration::PastedCubic, false), (Integration::Strapdown, false)]
+    {
+        let mut cfg = config_for(&s);
+        cfg.noise.star_noise_rad = 0.33 * ARCSEC; // the gate's and covariance's; the data are exact
+        cfg.gains = GainSchedule::Constant { g1, g2_per_s: g2 };
+        cfg.integration = integration;
+        cfg.sg_in_integration = filtered;
+        cfg.gate_sigma = 0.0;
+        let (est, _) = run(&cfg, &gyro, &star, &|_| true, &|_, q| q);
+        let (mut x, mut beta) = ([0.0; 3], s.bias);
+        let mut worst = 0.0f64;
+        for k in 1..=(120.0 / s.to) as usize {
+            for a in 0..3 {
+                x[a] += s.to * beta[a];
+                beta[a] -= g2 * x[a];
+                x[a] *= 1.0 - g1;
+            }
+            let t = k as f64 * s.to;
+            let e = est.iter().find(|e| (e.t_s - t).abs() < 1e-9).unwrap();
+            for a in 0..3 {
+                worst = worst.max((e.bias_rad_s[a] - (s.bias[a] - beta[a])).abs());
+            }
+        }
+        println!("{integration:?} (filtered {filtered}): max |b̂ − recursion| {:.2e}″/s", worst / ARCSEC);
+        // Roundoff only: constant increments are integrated exactly by every scheme (≈ 1e-16 of the
+        // ≈ 1e-5 rad increments per step, over 3840 steps), against |b| ≈ 6e-6 rad/s.
+        assert!(worst <= 1e-9 * vec3::norm(s.bias), "{integration:?}: {worst} rad/s");
+    }
 }
 
 #[test]
@@ -268,14 +306,20 @@ fn outage_and_outliers_are_recovered() {
         let (est, sins) = run(&cfg, &gyro, &star, &keep, &outlier);
         let c = sins.counters();
         println!("{model:?}: counters {c:?}");
-        // Every outlier outside the outage was gated (t = 30..180 step 10, minus 90..120).
-        assert!(c.outliers >= 11, "outliers rejected: {}", c.outliers);
+        // Every outlier was gated: t = 30, 40, …, 180 except inside the outage [90, 120) (the one at
+        // 120, the first sample after it, included).
+        let injected = (3..=18).filter(|k| !(9..12).contains(k)).count() as u64;
+        assert_eq!(c.outliers, injected, "outliers rejected");
+        // Every valid AS sample ends as exactly one of: correction, reset, outlier.
+        let valid = star.iter().filter(|(t, _)| keep(*t)).count() as u64;
+        assert_eq!(c.corrections + c.resets + c.outliers, valid, "{c:?}");
         if model == CovarianceModel::PerAxis {
-            assert!(c.resets >= 2, "initialisation + reset after the outage");
+            // The initialisation, and the reset at the first good sample after the outage (120.25 s).
+            assert_eq!(c.resets, 2);
         } else {
-            // The coupled covariance grew over the outage: the first sample after it passes the gate
-            // and is a Kalman update (no reset).
-            assert!(c.resets >= 1);
+            // The coupled covariance grew over the outage: the first good sample after it passes the
+            // χ² gate and is a Kalman update; the only reset is the initialisation.
+            assert_eq!(c.resets, 1);
         }
         // One second after the outage the attitude error is back at the AS level.
         let e = est.iter().find(|e| (e.t_s - 121.0).abs() < 1e-6).unwrap();

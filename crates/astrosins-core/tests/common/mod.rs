@@ -250,12 +250,35 @@ impl Sensors {
     }
 }
 
-/// Gyro increments of eq. (1), ω^g_m = (1 − m) S^Δ (ω − b), and AS samples q ∘ exp(noise) at every To.
+/// S^Δ = C(Λ^Δ)ᵀ (DESIGN.md §2: A components → G components) built here by Rodrigues' formula,
+/// independently of the core's quaternion and DCM code (`GyroCalibration::s_delta`), so that a
+/// transposed or sign-flipped matrix in the core cannot cancel between the test data and the
+/// estimator: C(Λ^Δ) = I + sin θ [e×] + (1 − cos θ)[e×]² is the rotation by θ = |Δ| about e = Δ/θ
+/// (v_A = C v_G), and S^Δ its transpose, ≈ I − [Δ×].
+pub fn s_delta_rodrigues(delta: Vec3) -> [[f64; 3]; 3] {
+    let theta = vec3::norm(delta);
+    let mut s = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    if theta == 0.0 {
+        return s;
+    }
+    let e = vec3::scale(delta, 1.0 / theta);
+    let k = [[0.0, -e[2], e[1]], [e[2], 0.0, -e[0]], [-e[1], e[0], 0.0]];
+    let (sn, c1) = (theta.sin(), 1.0 - theta.cos());
+    for i in 0..3 {
+        for j in 0..3 {
+            let k2: f64 = (0..3).map(|l| k[i][l] * k[l][j]).sum();
+            // Transpose of C: [e×]ᵀ = −[e×], ([e×]²)ᵀ = [e×]².
+            s[i][j] += -sn * k[i][j] + c1 * k2;
+        }
+    }
+    s
+}
+
+/// Gyro increments of eq. (1), ω^g_m = (1 − m) S^Δ (ω − b) (S^Δ from [`s_delta_rodrigues`]), and AS
+/// samples q ∘ exp(noise) at every To.
 pub fn measure(m: &Motion, s: &Sensors, duration: f64, seed: u64) -> (Vec<(f64, Vec3)>, Vec<(f64, Quat)>) {
-    use astrosins_core::calibration::GyroCalibration;
-    use astrosins_core::math::mat3;
-    let cal = GyroCalibration { scale_error: s.scale_error, misalignment_rad: s.misalignment };
-    let sd = cal.s_delta();
+    let sd = s_delta_rodrigues(s.misalignment);
+    let apply = |v: Vec3| -> Vec3 { [0, 1, 2].map(|i| (0..3).map(|j| sd[i][j] * v[j]).sum()) };
     let mut rng = Normal::new(seed);
     let n = (duration / s.tq).round() as usize;
     let mut gyro = Vec::with_capacity(n);
@@ -264,7 +287,7 @@ pub fn measure(m: &Motion, s: &Sensors, duration: f64, seed: u64) -> (Vec<(f64, 
         let inc = m.increment(t - s.tq, t, 2);
         // ∫ b(t) dt over the step for a linear bias: b at the midpoint × Tq.
         let b = vec3::scale(s.bias_at(t - 0.5 * s.tq), s.tq);
-        let g = vec3::scale(mat3::mul_vec(&sd, vec3::sub(inc, b)), 1.0 - s.scale_error);
+        let g = vec3::scale(apply(vec3::sub(inc, b)), 1.0 - s.scale_error);
         gyro.push((t, vec3::add(g, rng.vec(s.gyro_noise))));
     }
     let nk = (duration / s.to).round() as usize;
