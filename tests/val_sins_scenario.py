@@ -9,7 +9,6 @@ steady-state bound; against the MEKF: bias RMS ≤ 1.1×, routes ≤ 1.2×.
 from __future__ import annotations
 
 import math
-
 from dataclasses import replace
 
 import numpy as np
