@@ -102,6 +102,7 @@ bench-python: $(BIN)/activate
 accuracy: $(BIN)/activate
 	$(BIN)/python scripts/accuracy_table.py --runs 50 --out docs/ACCURACY.md
 	$(BIN)/python scripts/accuracy_sins.py --out docs/accuracy-sins.md --sweep-sg
+	$(BIN)/python scripts/accuracy_paper.py
 	$(BIN)/python scripts/accuracy_baselines.py --out docs/accuracy-baselines.md
 	$(BIN)/python scripts/accuracy_calibration.py --out docs/accuracy-calibration.md
 

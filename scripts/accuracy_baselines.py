@@ -163,8 +163,10 @@ def scenario_table(seeds: list[int]) -> list[str]:
     lines = [
         f"The paper's scenario (`astrosins.simulate.simulate(None, seed=s)`, seeds {seeds[0]}…{seeds[-1]}), "
         "each estimator tuned with the simulated sensor noise and given the true calibration (m, Δ) — "
-        "mean over the seeds. Attitude and rate figures are RMS of the error *norm* (`metrics.summary`: "
-        "√3 × the per-axis RMS); the MEKF rate is the calibrated gyro rate plus b̂ (gyro-noise limited). "
+        "median (min–max) over the seeds. Attitude and rate figures are RMS of the error *norm* "
+        "(`metrics.summary`: √3 × the per-axis RMS); rates: the one rate filter of `astrosins.rates` plus each "
+        "estimator's b̂, causal for the MEKF rows, centred for the smoother and the SINS (both for each: "
+        "[accuracy-paper.md](accuracy-paper.md)). "
         "*bound* = Farrenkopf's interval RMS × √3 for the same noise; the MEKF's route figure includes the "
         "start-up transient at the beginning of M1 (after 20 s it sits at the bound, §3).",
         "",
@@ -173,9 +175,14 @@ def scenario_table(seeds: list[int]) -> list[str]:
     ]
     for i, k in enumerate(keys):
         cols = [np.asarray([r[i] for r in rows]) for rows in acc.values()]
-        vals = [f"{np.mean(c[np.isfinite(c)]):.4g}" if np.isfinite(c).any() else "—" for c in cols]
+        vals = [_median_spread(c[np.isfinite(c)]) if np.isfinite(c).any() else "—" for c in cols]
         lines.append(f"| {compare.COMPARE_COLUMNS[k]} | " + " | ".join(vals) + " |")
     return lines
+
+
+def _median_spread(v: np.ndarray) -> str:
+    """Median (min–max), 4 significant digits."""
+    return f"{np.median(v):.4g} ({np.min(v):.4g}–{np.max(v):.4g})"
 
 
 def sim_constant_rate_table(runs: int) -> list[str]:

@@ -19,11 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import metrics
-from astrosins.config import calibration_from_telemetry, noise_from_telemetry
-from astrosins.simulate import simulate
-from astrosins.sins import SinsConfig, run_sins
-from astrosins.telemetry import EstimateData, Telemetry
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from accuracy_paper import drift_rows  # noqa: E402
+
+from astrosins import metrics  # noqa: E402
+from astrosins.config import calibration_from_telemetry, noise_from_telemetry  # noqa: E402
+from astrosins.simulate import simulate  # noqa: E402
+from astrosins.sins import SinsConfig, run_sins  # noqa: E402
+from astrosins.telemetry import EstimateData, Telemetry  # noqa: E402
 
 # (name, scenario, overrides): the paper's scenario, others of b, m, Δ, and the agile scenario.
 PARAMETER_SETS: list[tuple[str, str | None, dict[str, Any]]] = [
@@ -196,14 +199,17 @@ def main(argv: list[str] | None = None) -> int:
         lines += ["", "MEKF not available in this build (astrosins.baselines): no ratios."]
     lines += [
         "",
-        "## Integration drift (noise-free, pure inertial; `cargo test --release -p astrosins-core --test "
-        "val_sins_integration -- --nocapture`)",
+        "## Integration drift (noise-free, pure inertial from the true attitude, the paper's 240 s motion; "
+        "measured here by `accuracy_paper.drift_rows`)",
         "",
-        "| case | SINS | paper |",
-        "|---|---:|---:|",
-        "| analytic route, 720 s at 64 Hz | 1.6e-9″ | 2.5e-4″ |",
-        "| same, integrating the SG-filtered increments (paper's literal scheme) | 5.2e-6″ | 2.5e-4″ |",
-        "| coning 0.1° half-cone, 1 Hz, 60 s (32 and 64 Hz) | 0.032″ | — |",
+        "| integration | max, 32 Hz [″] | end, 32 Hz [″] | max, 64 Hz [″] | end, 64 Hz [″] |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    lines += [f"| {name} | " + " | ".join(f"{x:.2g}" for x in v) + " |" for name, *v in drift_rows()]
+    lines += [
+        "",
+        "The paper: ≤ 0.00025″ in 720 s at 64 Hz on its own motion. Against analytic coning and the two-sample "
+        "algorithm: `cargo test --release -p astrosins-core --test val_sins_integration -- --nocapture`.",
         "",
     ]
     if args.sweep_sg:
