@@ -28,10 +28,6 @@ from astrosins.validate import checked_inputs
 #: ``SinsConfig::default()`` of the Rust core (SI units, Rust field names): the one source of the
 #: defaults of :class:`SinsConfig`, hence of the TOML ``[sins]`` table (tests/ut_defaults.py).
 CORE_DEFAULTS: dict[str, Any] = dict(_native.sins_defaults())
-#: The paper's stationary observer gains, used with ``gains = "constant"`` (Python only: the core's
-#: gain schedule has no default constant pair).
-PAPER_G1 = 0.1
-PAPER_G2_PER_S = 0.004
 #: The AS period without star data: the core's To.
 DEFAULT_TO_S: float = float(CORE_DEFAULTS["to_s"])
 #: Time constant [s] of the double pole of the paper's stationary observer (``sins-paper``,
@@ -41,6 +37,10 @@ DEFAULT_TO_S: float = float(CORE_DEFAULTS["to_s"])
 #: noise-free transient at 60 s (1.7 % of |b|) is at the level of that noise (1.5 % of |b| on the
 #: paper's scenario); the sweep of τ is measured in docs/accuracy-paper.md (scripts/accuracy_paper.py).
 PAPER_OBSERVER_TAU_S = 10.0
+#: The paper's stationary observer gains at the default To, used with ``gains = "constant"`` when
+#: ``g1``/``g2_per_s`` are not given (Python only: the core's gain schedule has no default constant
+#: pair; ``sins-paper`` recomputes them for the To of the data, :func:`paper_config`).
+PAPER_G1, PAPER_G2_PER_S = (float(g) for g in _native.luenberger_double_pole_gains(PAPER_OBSERVER_TAU_S, DEFAULT_TO_S))
 #: What ``sins-paper`` fixes (the paper's scheme, §4–7): the SG-filtered increments integrated through
 #: the pasted cubic per To (Dormand–Prince 5(4) of the MRP kinematics), constant gains (their covariance
 #: is the per-axis Joseph recursion), no attitude reset after gaps, no outlier gate, no spike screen.
