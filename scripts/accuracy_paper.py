@@ -7,7 +7,8 @@ README.md): every figure a median over seeds with its spread, written between th
 Blocks: ``paper-ladder`` (``sins-paper`` → ``sins`` one change at a time, four scenarios, the true
 calibration), ``paper-without`` (``sins`` with one change undone), ``paper-tau`` (the stationary
 observer's time constant), ``paper-drift`` (noise-free integration on the paper's motion), ``rates``
-(every estimator's rate, causal and centred, beside the raw gyro), ``readme-headline`` and
+(every estimator's rate, causal and centred, beside the raw gyro), ``sins-drift`` (docs/sins.md), ``baselines-rates`` (docs/baselines.md),
+``readme-headline`` and
 ``readme-ladder`` (README). ``--check`` regenerates and compares instead of writing (exit 1 on a
 difference).
 """
@@ -40,6 +41,7 @@ from astrosins.units import ARCSEC_PER_RAD  # noqa: E402
 from ut_baselines_support import numpy_mekf_with_bias  # noqa: E402
 
 DOC = ROOT / "docs" / "accuracy-paper.md"
+SINS_DOC = ROOT / "docs" / "sins.md"
 README = ROOT / "README.md"
 OTHER_B = {
     "gyro.bias_arcsec_s": [-2.0, 0.5, 1.5],
@@ -366,6 +368,12 @@ def mekf_core_rate(tel: Telemetry, est: EstimateData, cal: Calibration) -> Estim
 
 
 def block_rates(runs: Runs) -> str:
+    if "rates" not in runs.cache:
+        runs.cache["rates"] = _rates_table(runs)
+    return str(runs.cache["rates"])
+
+
+def _rates_table(runs: Runs) -> str:
     out = [
         "Rate error RMS (norm) [″/s] on routes and maneuvers, the true calibration, median (min–max) over "
         f"{runs.seeds} seeds. Every row but the core's and `sins-paper`'s uses the one rate filter "
@@ -507,12 +515,14 @@ BLOCKS: dict[str, tuple[Path, Callable[[Runs], str]]] = {
     "paper-without": (DOC, block_without),
     "paper-tau": (DOC, block_tau),
     "paper-drift": (DOC, lambda runs: block_drift()),
+    "sins-drift": (SINS_DOC, lambda runs: block_drift()),
     "rates": (DOC, block_rates),
+    "baselines-rates": (ROOT / "docs" / "baselines.md", block_rates),
     "readme-headline": (README, block_readme_headline),
     "readme-ladder": (README, block_readme_ladder),
 }
 #: Blocks cheap enough for the quick test to regenerate and compare (tests/ut_generated_docs.py).
-QUICK = ("paper-drift",)
+QUICK = ("paper-drift", "sins-drift")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,13 +20,13 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from accuracy_paper import drift_rows  # noqa: E402
+from accuracy_paper import drift_rows
 
-from astrosins import metrics  # noqa: E402
-from astrosins.config import calibration_from_telemetry, noise_from_telemetry  # noqa: E402
-from astrosins.simulate import simulate  # noqa: E402
-from astrosins.sins import SinsConfig, run_sins  # noqa: E402
-from astrosins.telemetry import EstimateData, Telemetry  # noqa: E402
+from astrosins import metrics
+from astrosins.config import calibration_from_telemetry, noise_from_telemetry
+from astrosins.simulate import simulate
+from astrosins.sins import SinsConfig, run_sins
+from astrosins.telemetry import EstimateData, Telemetry
 
 # (name, scenario, overrides): the paper's scenario, others of b, m, Δ, and the agile scenario.
 PARAMETER_SETS: list[tuple[str, str | None, dict[str, Any]]] = [

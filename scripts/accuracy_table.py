@@ -110,6 +110,8 @@ def main() -> int:
         "",
         "## Stage tables",
         "",
+        "- [The paper's scheme](accuracy-paper.md): `sins-paper` as written, what each change of ours buys, "
+        "rates like for like, integration drift on the paper's motion.",
         "- [SINS](accuracy-sins.md): the estimator with the calibration known, several seeds and parameter "
         "sets, SG window sweep, integration drift and coning against analytic truth.",
         "- [MEKF, smoother, bound](accuracy-baselines.md): consistency (NEES/NIS) and the Farrenkopf bound.",

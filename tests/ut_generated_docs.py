@@ -59,7 +59,7 @@ def test_blocks_exist_and_name_a_generator_that_writes_them() -> None:
             assert words[2:] == ["--blocks", name], cmd
 
 
-@pytest.mark.parametrize("name", ["paper-drift"])
+@pytest.mark.parametrize("name", ["paper-drift", "sins-drift"])
 def test_cheap_blocks_regenerate_to_the_committed_numbers(name: str) -> None:
     import accuracy_paper
 
