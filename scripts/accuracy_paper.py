@@ -7,10 +7,9 @@ README.md): every figure a median over seeds with its spread, written between th
 Blocks: ``paper-ladder`` (``sins-paper`` → ``sins`` one change at a time, four scenarios, the true
 calibration), ``paper-without`` (``sins`` with one change undone), ``paper-tau`` (the stationary
 observer's time constant), ``paper-drift`` (noise-free integration on the paper's motion), ``rates``
-(every estimator's rate, causal and centred, beside the raw gyro), ``sins-drift`` (docs/sins.md), ``baselines-rates`` (docs/baselines.md),
-``readme-headline`` and
-``readme-ladder`` (README). ``--check`` regenerates and compares instead of writing (exit 1 on a
-difference).
+(every estimator's rate, causal and centred, beside the raw gyro), ``sins-drift`` (docs/sins.md),
+``baselines-rates`` (docs/baselines.md), ``readme-headline`` and ``readme-ladder`` (README).
+``--check`` regenerates and compares instead of writing (exit 1 on a difference).
 """
 
 from __future__ import annotations
