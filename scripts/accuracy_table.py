@@ -65,8 +65,8 @@ def main() -> int:
         "(sins-paper, docs/accuracy-paper.md), MEKF and mekf-gated (the MEKF updating only while |ω̂| ≤ the "
         "SINS's 0.5 °/s, docs/baselines.md §1) with the estimated calibration, every estimator tuned with the "
         "same simulated sensor noise (ARW, RRW, AS noise and its growth with the rate). Cells: median / 95th "
-        "percentile / max over the seeds. Errors against the simulated truth (`astrosins.metrics.summary`): bias relative to |b|, "
-        "after 60 s; attitude = RMS of the error-vector norm.",
+        "percentile / max over the seeds. Errors against the simulated truth (`astrosins.metrics.summary`): "
+        "bias relative to |b|, after 60 s; attitude = RMS of the error-vector norm.",
         "",
         "| set | runs | estimator | bias within 5 % [s] | bias RMS [%] | att. routes [″] | att. maneuvers [″] "
         "| SINS/MEKF bias RMS | SINS/MEKF att. routes | SINS/MEKF-gated bias RMS | SINS/MEKF-gated att. routes |",
