@@ -99,10 +99,9 @@ def _run_in(out: Path, seed: int | None, say: Callable[[str], None]) -> DemoResu
     say("SINS (ours and the paper's scheme), MEKF (plain and rate-gated) and RTS smoother with the calibration")
     conf = EstimatorConfig(noise=noise)  # one noise model for every estimator
     for name in METHODS:
-        ests[name], costs[name] = _timed(
-            lambda name=name: estimate.run(name, tel.gyro, tel.star, config=conf, calibration=cal),
-            n,  # type: ignore[misc]
-        )
+        t0 = time.perf_counter()
+        ests[name] = estimate.run(name, tel.gyro, tel.star, config=conf, calibration=cal)
+        costs[name] = 1e9 * (time.perf_counter() - t0) / n
 
     summaries = {k: metrics.summary(e, tel) for k, e in ests.items()}
     to_s = float(tel.meta.to_s) if tel.meta.to_s is not None else sins.DEFAULT_TO_S
