@@ -7,12 +7,12 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 # The fewest tests each runner must execute: a run that collects fewer fails (never passes silently).
-# Kept at ≥ 95 % of the real counts (125 Rust, 261 Python when set): after adding or removing tests,
+# Kept at ≥ 95 % of the real counts (152 Rust, 536 Python when set): after adding or removing tests,
 # read the counts `make test` prints ("cargo test: N tests passed", "pytest: N tests passed") and set
 # each minimum to ceil(0.95 × N). A skipped or ignored test fails unless tests/allowed_skips.txt
 # lists it with its reason.
-MIN_RUST_TESTS   ?= 119
-MIN_PYTHON_TESTS ?= 248
+MIN_RUST_TESTS   ?= 145
+MIN_PYTHON_TESTS ?= 510
 # The oldest and newest Python of requires-python (pyproject.toml), found on PATH or in pyenv.
 TEST_PYTHONS ?= 3.10 3.13
 
