@@ -24,36 +24,32 @@ from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests")]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import gendoc
+from accuracy_common import (
+    PAPER_SETTLE_S,
+    ROOT,
+    SETS,
+    Runs,
+    numpy_mekf_estimate,
+    restored,
+    sins_summary,
+    spread,
+)
+from accuracy_rates import block_rates
 
-import gendoc  # noqa: E402
-
-from astrosins import metrics, rates  # noqa: E402
-from astrosins.calibrate import calibrate  # noqa: E402
-from astrosins.config import EstimatorConfig, calibration_from_telemetry, noise_from_telemetry  # noqa: E402
-from astrosins.estimate import run  # noqa: E402
-from astrosins.simulate import simulate  # noqa: E402
-from astrosins.sins import SinsConfig, paper_config, run_sins  # noqa: E402
-from astrosins.telemetry import Calibration, EstimateData, Telemetry  # noqa: E402
-from astrosins.units import ARCSEC_PER_RAD  # noqa: E402
-from ut_baselines_support import numpy_mekf_with_bias  # noqa: E402
+from astrosins import metrics, rates
+from astrosins.calibrate import calibrate
+from astrosins.config import EstimatorConfig, calibration_from_telemetry, noise_from_telemetry
+from astrosins.estimate import run
+from astrosins.simulate import simulate
+from astrosins.sins import SinsConfig, paper_config, run_sins
+from astrosins.telemetry import Telemetry
+from astrosins.units import ARCSEC_PER_RAD
 
 DOC = ROOT / "docs" / "accuracy-paper.md"
 SINS_DOC = ROOT / "docs" / "sins.md"
 README = ROOT / "README.md"
-OTHER_B = {
-    "gyro.bias_arcsec_s": [-2.0, 0.5, 1.5],
-    "gyro.scale_error": -2.0e-3,
-    "gyro.misalignment_arcsec": [-40.0, 25.0, 5.0],
-}
-#: (label, scenario, overrides): the paper's, other b/m/Δ on its motion, agile, agile with jitter.
-SETS: list[tuple[str, str | None, dict[str, Any]]] = [
-    ("paper §9", None, {}),
-    ("paper motion, other b/m/Δ", None, OTHER_B),
-    ("agile (64 Hz, 2 heads, outages, outliers)", "agile", {}),
-    ("agile with 1.7–12.5 Hz jitter", "agile-jitter", {}),
-]
 #: The changes from the paper's scheme to ours, applied one after the other (the last row is the
 #: default ``SinsConfig``): (label, what it changes, SinsConfig fields).
 LADDER: list[tuple[str, str, dict[str, Any]]] = [
@@ -90,21 +86,10 @@ COLS = [
     ("att_rms_maneuver_arcsec", "att. maneuvers [″]", "{:.3f}"),
     ("rate_rms_route_arcsec_s", "rate routes [″/s]", "{:.3f}"),
 ]
-PAPER_SETTLE_S = 60.0  # "restored at 60 sec" (paper §9)
 
 
 def cmd_for(block: str) -> str:
     return f"python scripts/accuracy_paper.py --blocks {block}"
-
-
-def spread(v: list[float], fmt: str) -> str:
-    """Median (min–max) over the seeds; ∞ for a bias never within 5 %."""
-    a = np.asarray(v, dtype=np.float64)
-
-    def f(x: float) -> str:
-        return "∞" if math.isinf(x) else fmt.format(x)
-
-    return f"{f(float(np.median(a)))} ({f(float(a.min()))}–{f(float(a.max()))})"
 
 
 def ladder_configs(tel: Telemetry) -> list[SinsConfig]:
@@ -131,38 +116,6 @@ def without_configs(tel: Telemetry) -> list[SinsConfig]:
     return out
 
 
-class Runs:
-    """The passes of each set (simulated once) and the estimators' summaries, cached."""
-
-    def __init__(self, seeds: int) -> None:
-        self.seeds = seeds
-        self._tel: dict[tuple[int, int], Telemetry] = {}
-        self.cache: dict[Any, Any] = {}
-
-    def tel(self, i: int, seed: int) -> Telemetry:
-        if (i, seed) not in self._tel:
-            _, scenario, ov = SETS[i]
-            self._tel[(i, seed)] = simulate(scenario, seed=seed, overrides=ov or None)
-        return self._tel[(i, seed)]
-
-    def seed_list(self, i: int) -> range:
-        return range(1000 * (i + 1), 1000 * (i + 1) + self.seeds)
-
-
-def sins_summary(tel: Telemetry, cfg: SinsConfig, cal: Calibration | None = None) -> dict[str, float]:
-    cal = cal if cal is not None else calibration_from_telemetry(tel)
-    return metrics.summary(run_sins(tel.gyro, tel.star, cfg, noise=noise_from_telemetry(tel), calibration=cal), tel)
-
-
-def numpy_mekf_estimate(tel: Telemetry, cal: Calibration) -> EstimateData:
-    """The tests' independent NumPy MEKF (tests/ut_baselines_support.py) on the rows of Tp, causal rate."""
-    q, b = numpy_mekf_with_bias(tel, noise_from_telemetry(tel), cal)
-    tp = float(tel.meta.tp_s)
-    keep = np.abs(tel.gyro.t - np.round(tel.gyro.t / tp) * tp) <= 1e-6
-    est = EstimateData(tel.gyro.t[keep], q[keep], np.zeros((int(keep.sum()), 3)), b[keep], method="numpy-mekf")
-    return rates.with_node_rate(est, tel.gyro, cal, causal=True)
-
-
 def ladder_results(runs: Runs, i: int) -> list[tuple[str, str, list[dict[str, float]]]]:
     """(label, what changes, summaries over the seeds) of every ladder step and reference of set i."""
     key = ("ladder", i)
@@ -186,14 +139,6 @@ def ladder_results(runs: Runs, i: int) -> list[tuple[str, str, list[dict[str, fl
     table += [(m, "reference", r) for m, r in ref.items() if r]
     runs.cache[key] = table
     return table
-
-
-def cells(r: list[dict[str, float]], keys: list[tuple[str, str, str]]) -> str:
-    return " | ".join(spread([x[k] for x in r], f) for k, _, f in keys)
-
-
-def restored(r: list[dict[str, float]]) -> str:
-    return f"{sum(x['bias_settle_5pct_s'] <= PAPER_SETTLE_S for x in r)}/{len(r)}"
 
 
 def block_ladder(runs: Runs) -> str:
@@ -346,102 +291,6 @@ def block_drift() -> str:
     ]
     for name, *v in drift_rows():
         out.append(f"| {name} | " + " | ".join(f"{x:.2g}" for x in v) + " |")
-    return "\n".join(out)
-
-
-def calibrated_increments(tel: Telemetry, cal: Calibration) -> np.ndarray:
-    """S^Δᵀ i/(1 − m) (S^Δᵀ = C(Λ^Δ)), body axes [rad]."""
-    from astrosins import attitude as att
-
-    c = att.to_dcm(att.from_rotvec(np.asarray(cal.misalignment_rad))) / (1.0 - cal.scale_error)
-    return np.asarray(tel.gyro.dtheta @ c.T)
-
-
-def mekf_core_rate(tel: Telemetry, est: EstimateData, cal: Calibration) -> EstimateData:
-    """What the MEKF core reports as its rate: the calibrated interval mean extrapolated half a step,
-    (1.5 a_k − 0.5 a_{k−1})/Tq + b̂ (correct/mekf.rs), for the comparison."""
-    inc = calibrated_increments(tel, cal)
-    k = np.searchsorted(tel.gyro.t, est.t - 1e-7)
-    w = (1.5 * inc[k] - 0.5 * inc[np.maximum(k - 1, 0)]) / tel.gyro.tq_s
-    return replace(est, omega=w + est.bias)
-
-
-def block_rates(runs: Runs) -> str:
-    if "rates" not in runs.cache:
-        runs.cache["rates"] = _rates_table(runs)
-    return str(runs.cache["rates"])
-
-
-def _rates_table(runs: Runs) -> str:
-    out = [
-        "Rate error RMS (norm) [″/s] on routes and maneuvers, the true calibration, median (min–max) over "
-        f"{runs.seeds} seeds. Every row but the core's and `sins-paper`'s uses the one rate filter "
-        "(`astrosins.rates`: SG derivative of the accumulated angle at the gyro nodes, order 3; causal ≈ 0.75 s, "
-        "centred ≈ 0.5 s) plus the estimator's own b̂, so rows of one latency differ by b̂ only. "
-        "*raw gyro*: calibrated increments over Tq + the MEKF's b̂: the last one at its interval's end (latency 0, "
-        "a Tq/2 lag), or the mean of the two around t (latency Tq); *noise of one increment*: what the raw gyro "
-        "has at its interval's middle (Tq/2 late). The 5- and 9-sample rows: the same filter with short windows "
-        "(the jitter scenario's tones of 1.7–12.5 Hz are smoothed away by the default windows).",
-    ]
-    for i in (0, 2, 3):
-        res: dict[str, list[tuple[float, float]]] = {}
-
-        def add(key: str, est: EstimateData, tel: Telemetry, res: dict[str, list[tuple[float, float]]] = res) -> None:
-            s = metrics.summary(est, tel)
-            res.setdefault(key, []).append((s["rate_rms_route_arcsec_s"], s["rate_rms_maneuver_arcsec_s"]))
-
-        for seed in runs.seed_list(i):
-            tel = runs.tel(i, seed)
-            cal = calibration_from_telemetry(tel)
-            conf = EstimatorConfig(noise=noise_from_telemetry(tel))
-            tp = float(tel.meta.tp_s)
-            raw_sigma = math.sqrt(3.0) * float(tel.meta.gyro_noise_rad) / float(tel.meta.tq_s) * ARCSEC_PER_RAD
-            res.setdefault("noise of one increment, √3·σ_δ/Tq", []).append((raw_sigma, raw_sigma))
-            est = {
-                m: run(m, tel.gyro, tel.star, config=conf, calibration=cal) for m in ("mekf", "mekf-gated", "smoother")
-            }
-            inc = calibrated_increments(tel, cal)
-            last = inc[np.searchsorted(tel.gyro.t, est["mekf"].t - 1e-7)] / tel.gyro.tq_s
-            add("raw gyro, latency 0 (last increment / Tq)", replace(est["mekf"], omega=last + est["mekf"].bias), tel)
-            two = rates.with_node_rate(est["mekf"], tel.gyro, cal, causal=False, window=3, order=0)
-            add("raw gyro, latency Tq (the two increments around t / 2Tq)", two, tel)
-            add("MEKF core rate (interval mean + half-step extrapolation)", mekf_core_rate(tel, est["mekf"], cal), tel)
-            s_cfg = SinsConfig(tp_s=tp)
-            add(
-                "sins, causal (mode = realtime)",
-                run(
-                    "sins",
-                    tel.gyro,
-                    tel.star,
-                    config=replace(conf, sins={"tp_s": tp, "mode": "realtime"}),
-                    calibration=cal,
-                ),
-                tel,
-            )
-            add(
-                "sins, centred (smoothed mode)",
-                run_sins(tel.gyro, tel.star, s_cfg, noise=conf.noise, calibration=cal),
-                tel,
-            )
-            add(
-                "sins-paper (cubic of the SG-filtered increments)",
-                run("sins-paper", tel.gyro, tel.star, config=replace(conf, sins={"tp_s": tp}), calibration=cal),
-                tel,
-            )
-            for m in ("mekf", "mekf-gated", "smoother"):
-                add(f"{m}, causal", rates.with_node_rate(est[m], tel.gyro, cal, causal=True), tel)
-                add(f"{m}, centred", rates.with_node_rate(est[m], tel.gyro, cal, causal=False), tel)
-            for w, causal in ((9, True), (5, False)):
-                kind = "causal" if causal else "centred"
-                short = rates.with_node_rate(est["mekf"], tel.gyro, cal, causal=causal, window=w)
-                add(f"mekf, {kind}, {w}-sample window", short, tel)
-            if i == 0:
-                npm = numpy_mekf_estimate(tel, cal)
-                add("numpy-mekf (tests), causal", npm, tel)
-                add("numpy-mekf (tests), centred", rates.with_node_rate(npm, tel.gyro, cal, causal=False), tel)
-        out += ["", f"**{SETS[i][0]}**", "", "| rate | routes [″/s] | maneuvers [″/s] |", "|---|---:|---:|"]
-        for key, v in res.items():
-            out.append(f"| {key} | {spread([x[0] for x in v], '{:.3f}')} | {spread([x[1] for x in v], '{:.3f}')} |")
     return "\n".join(out)
 
 

@@ -93,12 +93,7 @@ def demo(
         bar.update(task, completed=demo_mod.STEPS, description="done")
     out_console = _wide_console()
     for title, rows, key in (
-        (
-            f"The paper's §9 scenario, seed {result.tel.meta.seed}: errors against truth "
-            "(medians over seeds: README.md)",
-            demo_mod.summary_rows(result),
-            "estimator",
-        ),
+        (f"The paper's §9 scenario, seed {result.tel.meta.seed}: errors", demo_mod.summary_rows(result), "estimator"),
         ("Offline calibration (paper §8)", demo_mod.calibration_rows(result), "quantity"),
     ):
         out_console.print(_transposed_table(title, rows, key))
@@ -178,11 +173,7 @@ def estimate(
         typer.Option(help="Star-tracker telemetry (t, q0..q3, optional valid, head). Without it: pure inertial."),
     ] = None,
     method: Annotated[
-        str,
-        typer.Option(
-            help=f"{', '.join(METHODS)}: sins is ours, sins-paper the paper's scheme as written; "
-            "the others need --star."
-        ),
+        str, typer.Option(help=f"{', '.join(METHODS)}; sins-paper = the paper's scheme; only sins* run without --star.")
     ] = "sins",
     config: Annotated[
         Path | None,
