@@ -364,3 +364,28 @@ fn the_estimator_state_is_a_fixed_size_below_64_kib() {
     println!("size_of::<Sins>() = {size} bytes");
     assert!(size < 64 * 1024, "{size}");
 }
+
+#[test]
+fn double_pole_gains_refuse_bad_input_and_decay_as_a_double_pole() {
+    use astrosins_core::correct::luenberger::double_pole_gains;
+    for (tau, to) in [(0.0, 0.25), (10.0, 0.0), (f64::NAN, 0.25), (10.0, f64::INFINITY), (-1.0, 0.25)] {
+        assert!(double_pole_gains(tau, to).is_none(), "τ = {tau}, To = {to}");
+    }
+    // The error loop after each correction, x⁺ ← (1 − g1)(x⁺ + To β⁺), β⁺ ← β⁺ − g2 (x⁺ + To β⁺), from a
+    // unit bias error: a critically damped response is (a + b k) p^k, so the second difference of
+    // β_k / p^k vanishes (to rounding of the ≈ 1 values over 400 steps).
+    let (tau, to) = (10.0, 0.25);
+    let (g1, g2) = double_pole_gains(tau, to).unwrap();
+    let p = (-to / tau).exp();
+    let (mut x, mut beta) = (0.0f64, 1.0f64);
+    let mut scaled = Vec::new();
+    for k in 0..400 {
+        let pre = x + to * beta;
+        beta -= g2 * pre;
+        x = (1.0 - g1) * pre;
+        scaled.push(beta / p.powi(k + 1));
+    }
+    for w in scaled.windows(3) {
+        assert!((w[0] - 2.0 * w[1] + w[2]).abs() < 1e-12, "{w:?}");
+    }
+}

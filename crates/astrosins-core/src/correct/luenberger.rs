@@ -7,8 +7,9 @@
 //! `b̂ += g2 δ` (g2 > 0) removes the bias error.
 //!
 //! Gains. A constant (g1, g2) pair — the paper's stationary observer — cannot restore the bias fast
-//! and follow it precisely (DESIGN.md §7). [`GainSchedule::Kalman`] takes the gains from the per-axis
-//! 2-state (attitude error θ, bias error β) Kalman covariance recursion
+//! and follow it precisely (DESIGN.md §7). [`GainSchedule::Kalman`] takes the gains from a Kalman
+//! covariance recursion — the coupled 6-state one (the SINS default, [`CovarianceModel::Coupled`]), or the
+//! per-axis 2-state (attitude error θ, bias error β) one
 //! (Farrenkopf 1978, J. Guid. Control 1(4); Markley & Crassidis, *Fundamentals of Spacecraft Attitude
 //! Determination and Control*, §6.4):
 //! θ_{k+1} = θ_k + To β_k + w_θ, β_{k+1} = β_k + w_β, measurement δ = θ + v, with
@@ -75,9 +76,11 @@ impl NoiseModel {
 /// How the observer gains are chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum GainSchedule {
-    /// Gains of the per-axis 2-state Kalman recursion (time-varying, steady state = Kalman gains).
+    /// Gains of the Kalman recursion of the observer's [`CovarianceModel`] (time-varying; the SINS
+    /// default is the coupled 6-state covariance, the per-axis 2-state one on request).
     Kalman,
-    /// The paper's stationary observer: attitude gain g1 (dimensionless) and bias gain g2 [1/s].
+    /// The paper's stationary observer: attitude gain g1 (dimensionless) and bias gain g2 [1/s]
+    /// (`sins-paper` places a double pole, [`double_pole_gains`]).
     Constant {
         /// Attitude gain g1 (0 < g1 ≤ 1).
         g1: f64,
