@@ -192,6 +192,13 @@ def block_readme_ladder(runs: Runs) -> str:
         f"| step | restored by {PAPER_SETTLE_S:.0f} s | " + " | ".join(h for _, h, _ in keys) + " |",
         "|---|---:|" + "---:|" * len(keys),
     ]
+    paper = ladder_results(runs, 0)[0][2]
+    med = float(np.median([x["bias_rms_rel_pct"] for x in paper]))
+    out[0] = (
+        f"The paper's scheme as written restores the bias within 5 % by 60 s on {restored(paper)} seeds of the "
+        f"paper's scenario (the paper: restored at 60 s) and follows it with a median RMS of {med:.2f} % (the "
+        "paper: ≈ 1 %). " + out[0]
+    )
     for label, _, r in ladder_results(runs, 0):
         out.append(
             f"| {label} | {restored(r)} | " + " | ".join(spread([x[k] for x in r], f) for k, _, f in keys) + " |"
