@@ -228,7 +228,10 @@ def test_interleaved_heads_with_their_own_noise() -> None:
     assert len(np.unique(interleaved.head)) == len(heads) >= 2
     combined = metrics.summary(run_sins(tel.gyro, tel.star, noise=noise, calibration=cal), tel)
     est, counters = run_sins_with_counters(
-        tel.gyro, interleaved, noise=replace(noise, star_heads=table), calibration=cal  # type: ignore[arg-type]
+        tel.gyro,
+        interleaved,
+        noise=replace(noise, star_heads=table),
+        calibration=cal,  # type: ignore[arg-type]
     )
     per_head = metrics.summary(est, tel)
     assert counters["corrections"] > 1.5 * len(tel.star)  # both heads' samples used

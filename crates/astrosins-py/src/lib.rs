@@ -9,6 +9,8 @@ mod baselines;
 mod calib;
 mod math;
 mod noise;
+mod observer;
+mod rates;
 mod residual;
 mod retime;
 mod sim;
@@ -25,6 +27,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     baselines::register(m)?;
     calib::register(m)?;
     retime::register(m)?;
+    rates::register(m)?;
+    observer::register(m)?;
     noise::register(m)?;
     residual::register(m)?;
     Ok(())
