@@ -23,6 +23,9 @@ BOUND_REL_TOL = 1e-9
 # One 120 s pass, errors after 30 s: ≈ 3 × 25 independent stretches → RMS spread ≈ 8 %; 20 %.
 SINGLE_PASS_REL_TOL = 0.20
 STEADY_FROM_S = 30.0
+#: The smoother at Tp against its every-sample run: rounding (and the third order of the error
+#: parametrisation, |δθ|³/24, during the start-up), measured 2e-10″.
+SMOOTHER_ROUNDING_ARCSEC = 1e-8
 
 
 def _noise(tel) -> SensorNoise:  # type: ignore[no-untyped-def]
@@ -245,9 +248,15 @@ def test_default_output_period_is_the_sins_tp() -> None:
         assert np.allclose(np.diff(est.t), to_s) and len(est) == round(20.0 / to_s)
         every = fn(tel.gyro, tel.star, noise=noise, output_period_s=tel.gyro.tq_s)
         assert len(every) == len(tel.gyro)
-        # The decimated rows are the same estimates as the full-rate run at those instants.
+        # The decimated rows are the same estimates as the full-rate run at those instants: the MEKF
+        # bit for bit; the smoother, which composes the transitions between its instants (AS
+        # samples and rows) instead of chaining per-sample gains, to rounding.
         idx = np.searchsorted(every.t, est.t)
-        assert np.array_equal(every.q[idx], est.q)
+        if fn is bl.run_mekf:
+            assert np.array_equal(every.q[idx], est.q)
+        else:
+            err = np.linalg.norm(att.attitude_error(every.q[idx], est.q), axis=1) / RAD_PER_ARCSEC
+            assert err.max() < SMOOTHER_ROUNDING_ARCSEC
 
 
 def test_gyro_gaps_are_refused_with_the_row() -> None:

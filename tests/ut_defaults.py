@@ -145,8 +145,8 @@ def test_sensor_noise_defaults_are_the_cores_and_the_papers(empty_tables: Path) 
 @pytest.mark.parametrize(
     ("function", "keys"),
     [
-        (_native.sins_run, ("covariance", "gap_update_chi2")),
-        (_native.mekf_run, ("max_update_rate_rad_s", "star_rate_noise_gain_per_deg_s")),
+        (_native.sins_stream, ("covariance", "gap_update_chi2")),
+        (_native.mekf_stream, ("max_update_rate_rad_s", "star_rate_noise_gain_per_deg_s", "tp_s", "smooth")),
     ],
 )
 def test_the_bindings_have_no_defaults_of_their_own(function: Any, keys: tuple[str, ...]) -> None:

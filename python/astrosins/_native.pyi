@@ -1,7 +1,7 @@
 # Type stubs of the private native module (crates/astrosins-py). Checked by `make stubtest`.
 # Quaternions (N, 4) scalar first, Hamilton product; vectors (N, 3); SI units.
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,12 +37,31 @@ def sim_truth_at(
 # --- sins (crates/astrosins-py/src/sins.rs) ---
 def sins_defaults() -> dict[str, Any]: ...
 def savgol_coeffs(window: int, order: int, deriv: int = 0, pos: int | None = None) -> NDArray[np.float64]: ...
-def sins_run(
-    gyro_t: NDArray[np.float64],
-    gyro_dtheta: NDArray[np.float64],
-    star_t: NDArray[np.float64],
-    star_q: NDArray[np.float64],
-    star_valid: NDArray[np.float64],
+
+_SinsRows = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+]
+
+@final
+class SinsStream:
+    def push(
+        self,
+        gyro_t: NDArray[np.float64],
+        gyro_dtheta: NDArray[np.float64],
+        star_t: NDArray[np.float64],
+        star_q: NDArray[np.float64],
+        star_valid: NDArray[np.float64],
+    ) -> _SinsRows: ...
+    def finish(self) -> _SinsRows: ...
+    def counters(self) -> dict[str, int]: ...
+
+def sins_stream(
     *,
     tq_s: float,
     to_s: float,
@@ -77,29 +96,35 @@ def sins_run(
     gyro_rate_limit_rad_s: float,
     star_rate_noise_gain_per_deg_s: float,
     star_time_sigma_s: float,
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.bool_],
-    NDArray[np.float64],
-    NDArray[np.bool_],
-    dict[str, int],
-]: ...
+) -> SinsStream: ...
 
 # --- baselines (crates/astrosins-py/src/baselines.rs) ---
 
 CHI2_3DOF_999: float
 
 def mekf_defaults() -> dict[str, Any]: ...
-def mekf_run(
-    t_gyro: NDArray[np.float64],
-    dtheta: NDArray[np.float64],
-    t_star: NDArray[np.float64],
-    q_star: NDArray[np.float64],
-    valid: NDArray[np.bool_],
-    r_star: NDArray[np.float64],
+
+INSTANT_BYTES: int
+
+@final
+class MekfStream:
+    def push(
+        self,
+        t_gyro: NDArray[np.float64],
+        dtheta: NDArray[np.float64],
+        t_star: NDArray[np.float64],
+        q_star: NDArray[np.float64],
+        valid: NDArray[np.bool_],
+        r_star: NDArray[np.float64],
+    ) -> dict[str, Any]: ...
+    def finish(self) -> dict[str, Any]: ...
+    def pop_smoothed(self, max_rows: int) -> dict[str, Any]: ...
+    @property
+    def core_s(self) -> float: ...
+    @property
+    def instants_held(self) -> int: ...
+
+def mekf_stream(
     *,
     tq_s: float,
     arw_rad_rt_s: float,
@@ -116,9 +141,11 @@ def mekf_run(
     max_consecutive_rejections: int,
     max_update_rate_rad_s: float,
     star_rate_noise_gain_per_deg_s: float,
-    q0: Sequence[float] | None = None,
-    smooth: bool = False,
-) -> dict[str, Any]: ...
+    q0: Sequence[float] | None,
+    tp_s: float | None,
+    smooth: bool,
+    with_cov: bool,
+) -> MekfStream: ...
 def farrenkopf(
     sigma_n_rad: float, sigma_v_rad_rt_s: float, sigma_u_rad_s_rt_s: float, dt_s: float
 ) -> dict[str, Any]: ...

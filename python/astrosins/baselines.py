@@ -256,13 +256,6 @@ def star_noise_body(star: StarData, star_noise_rad: float, heads: dict[int, Head
     return r
 
 
-def _decimate(t: F64, period_s: float | None) -> np.ndarray:
-    if period_s is None:
-        return np.ones(len(t), dtype=bool)
-    k = np.round(t / period_s)
-    return np.abs(t - k * period_s) <= TP_MATCH_TOL_S
-
-
 def default_output_period_s(gyro: GyroData, star: StarData | None) -> float:
     """The output period Tp when none is configured: the SINS's (``SinsConfig().tp_s``, which
     defaults to To, the AS period inferred from the star stream), so every estimator writes its rows
@@ -270,6 +263,45 @@ def default_output_period_s(gyro: GyroData, star: StarData | None) -> float:
     tp = sins.SinsConfig().tp_s
     tq = float(gyro.tq_s)
     return float(tp) if tp is not None else float(sins.default_tp_s(sins.infer_to_s(star, tq), tq))
+
+
+def mekf_stream(
+    config: MekfConfig,
+    noise: SensorNoise,
+    calibration: Calibration,
+    tq_s: float,
+    tp_s: float | None,
+    initial_quaternion: F64 | None = None,
+    *,
+    smooth: bool = False,
+    with_cov: bool = False,
+) -> _native.MekfStream:
+    """The native MEKF (``smooth``: RTS smoother) stream for this configuration: rows on
+    ``t_gyro[0] − Tq + k·Tp`` (``tp_s`` None: every gyro sample), the covariance with ``with_cov``."""
+    q0 = None if initial_quaternion is None else [float(x) for x in np.asarray(initial_quaternion).ravel()]
+    return _native.mekf_stream(
+        tq_s=tq_s,
+        arw_rad_rt_s=noise.arw_rad_rt_s,
+        rrw_rad_s_rt_s=noise.rrw_rad_s_rt_s,
+        star_noise_rad=noise.star_noise_rad,
+        gate_chi2=config.gate_chi2,
+        initial_attitude_sigma_rad=config.initial_attitude_sigma_arcsec * RAD_PER_ARCSEC,
+        initial_bias_sigma_rad_s=config.initial_bias_sigma_arcsec_s * RAD_PER_ARCSEC,
+        initial_bias_rad_s=[x * RAD_PER_ARCSEC for x in config.initial_bias_arcsec_s],
+        scale_error=calibration.scale_error,
+        misalignment_rad=list(calibration.misalignment_rad),
+        coning_correction=config.coning_correction,
+        integration=config.integration,
+        max_consecutive_rejections=config.max_consecutive_rejections,
+        max_update_rate_rad_s=(
+            math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG
+        ),
+        star_rate_noise_gain_per_deg_s=config.star_rate_noise_gain_per_deg_s,
+        q0=q0,
+        tp_s=tp_s,
+        smooth=smooth,
+        with_cov=with_cov,
+    )
 
 
 def run_mekf_detailed(
@@ -300,47 +332,25 @@ def run_mekf_detailed(
     if dtheta.ndim != 2 or dtheta.shape[1] != 3:
         raise ValueError(f"gyro dtheta: expected shape (N, 3), got {dtheta.shape}")
     r = star_noise_body(star, noise.star_noise_rad, config.heads)
-    q0 = None if initial_quaternion is None else [float(x) for x in np.asarray(initial_quaternion).ravel()]
-    out = _native.mekf_run(
-        np.ascontiguousarray(gyro.t, dtype=np.float64),
-        dtheta,
-        np.ascontiguousarray(star.t, dtype=np.float64),
-        np.ascontiguousarray(star.q, dtype=np.float64),
-        np.ascontiguousarray(star.valid, dtype=bool),
-        r,
-        tq_s=tq,
-        arw_rad_rt_s=noise.arw_rad_rt_s,
-        rrw_rad_s_rt_s=noise.rrw_rad_s_rt_s,
-        star_noise_rad=noise.star_noise_rad,
-        gate_chi2=config.gate_chi2,
-        initial_attitude_sigma_rad=config.initial_attitude_sigma_arcsec * RAD_PER_ARCSEC,
-        initial_bias_sigma_rad_s=config.initial_bias_sigma_arcsec_s * RAD_PER_ARCSEC,
-        initial_bias_rad_s=[x * RAD_PER_ARCSEC for x in config.initial_bias_arcsec_s],
-        scale_error=cal.scale_error,
-        misalignment_rad=list(cal.misalignment_rad),
-        coning_correction=config.coning_correction,
-        integration=config.integration,
-        max_consecutive_rejections=config.max_consecutive_rejections,
-        max_update_rate_rad_s=(
-            math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG
-        ),
-        star_rate_noise_gain_per_deg_s=config.star_rate_noise_gain_per_deg_s,
-        q0=q0,
-        smooth=smooth,
-    )
     period = output_period_s if output_period_s is not None else config.output_period_s
-    keep = _decimate(out["t"], period if period is not None else default_output_period_s(gyro, star))
+    tp = period if period is not None else default_output_period_s(gyro, star)
+    stream = mekf_stream(config, noise, cal, tq, tp, initial_quaternion, smooth=smooth, with_cov=True)
+    star_arrays = (star.t, star.q, np.ascontiguousarray(star.valid, dtype=bool), r)
+    head = stream.push(gyro.t, dtheta, *star_arrays)
+    tail = stream.finish()
+    rows = stream.pop_smoothed(max(len(gyro), 1)) if smooth else head
     name = "smoother" if smooth else "mekf"
     est = EstimateData(
-        out["t"][keep],
-        out["q"][keep],
-        out["omega"][keep],
-        out["bias"][keep],
+        rows["t"],
+        rows["q"],
+        rows["omega"],
+        rows["bias"],
         method=name if config.max_update_rate_deg_s is None else f"{name}-gated",
-        sigma=out["sigma"][keep],
+        sigma=rows["sigma"],
     )
-    outcome = np.array([_OUTCOMES.get(int(c), "unused") for c in out["outcome"]], dtype=object)
-    return MekfResult(est, out["nis"], outcome, out["cov"][keep], out["sigma_bias"][keep], float(out["core_s"]))
+    nis, codes = (np.concatenate([head[k], tail[k]]) for k in ("nis", "outcome"))
+    outcome = np.array([_OUTCOMES.get(int(c), "unused") for c in codes], dtype=object)
+    return MekfResult(est, nis, outcome, rows["cov"], rows["sigma_bias"], float(stream.core_s))
 
 
 def run_mekf(

@@ -221,9 +221,10 @@ def run_sins_with_counters(
         sv = np.ascontiguousarray(star.valid, dtype=np.float64)
         order = np.argsort(st, kind="stable")
         st, sq, sv = st[order], sq[order], sv[order]
-    te, qe, we, be, _corrected, sig, quality, counters = _native.sins_run(
-        t, d, st, sq, sv, **_native_kwargs(cfg, tq, to, noise, cal, q0)
-    )
+    stream = _native.sins_stream(**_native_kwargs(cfg, tq, to, noise, cal, q0))
+    head, tail = stream.push(t, d, st, sq, sv), stream.finish()
+    te, qe, we, be, _corrected, sig, quality = (np.concatenate([a, b]) for a, b in zip(head, tail, strict=True))
+    counters = stream.counters()
     if len(te) == 0:
         n_valid = int(np.count_nonzero(sv))
         raise ValueError(

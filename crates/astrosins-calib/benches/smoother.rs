@@ -30,8 +30,8 @@ fn bench(c: &mut Criterion) {
     let cfg = MekfConfig::paper_default();
     let mut g = c.benchmark_group("pass_240s");
     g.sample_size(20);
-    g.bench_function("mekf_forward", |b| b.iter(|| run_mekf(&cfg, black_box(&t), &d, &s, None)));
-    g.bench_function("mekf_rts_smoother", |b| b.iter(|| smooth(&cfg, black_box(&t), &d, &s, None)));
+    g.bench_function("mekf_forward", |b| b.iter(|| run_mekf(&cfg, black_box(&t), &d, &s, None, Some(0.25))));
+    g.bench_function("mekf_rts_smoother", |b| b.iter(|| smooth(&cfg, black_box(&t), &d, &s, None, Some(0.25))));
     g.finish();
 }
 

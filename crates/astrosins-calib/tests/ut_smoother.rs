@@ -66,8 +66,8 @@ fn smoother_beats_the_filter_and_is_consistent() {
         for seed in 0..SEEDS {
             let pass = simulate(&spec(*m, seed), &mut Rng::new(500 + seed + 100 * im as u64));
             let st = stars(&pass, 0.33 * RAD_PER_ARCSEC);
-            let fwd = run_mekf(&cfg(), &pass.t, &pass.dtheta_g, &st, None).expect("run");
-            let sm = smooth(&cfg(), &pass.t, &pass.dtheta_g, &st, None).expect("smooth");
+            let fwd = run_mekf(&cfg(), &pass.t, &pass.dtheta_g, &st, None, None).expect("run");
+            let sm = smooth(&cfg(), &pass.t, &pass.dtheta_g, &st, None, None).expect("smooth");
             assert_eq!(fwd.estimates.t.len(), pass.t.len());
             assert_eq!(sm.estimates.t.len(), pass.t.len());
             for k in 0..pass.t.len() {
@@ -109,7 +109,7 @@ fn noise_free_smoother_reproduces_the_truth() {
     let pass = simulate(&sp, &mut Rng::new(1));
     // Exact stars, the tuning kept: both passes stay on the truth to ≪ 0.01″ after the bias settles.
     let st = stars(&pass, 0.33 * RAD_PER_ARCSEC);
-    let sm = smooth(&cfg(), &pass.t, &pass.dtheta_g, &st, None).expect("smooth");
+    let sm = smooth(&cfg(), &pass.t, &pass.dtheta_g, &st, None, None).expect("smooth");
     let worst = (0..pass.t.len())
         .filter(|&k| pass.t[k] > 60.0)
         .map(|k| vec3::norm(attitude_error(&pass.q_true[k], &sm.estimates.q[k])) / RAD_PER_ARCSEC)
@@ -135,7 +135,7 @@ fn off_clock_star_samples_are_carried_to_the_gyro_time() {
             StarSample { t, q: m.q(t), r_body: isotropic(0.33 * RAD_PER_ARCSEC), valid: true }
         })
         .collect();
-    let run = run_mekf(&cfg(), &pass.t, &pass.dtheta_g, &st, None).expect("run");
+    let run = run_mekf(&cfg(), &pass.t, &pass.dtheta_g, &st, None, None).expect("run");
     let k_end = run.estimates.t.len() - 1;
     let k_truth = pass.t.len() - (run.estimates.t.len() - k_end);
     let e = vec3::norm(attitude_error(&pass.q_true[k_truth], &run.estimates.q[k_end])) / RAD_PER_ARCSEC;

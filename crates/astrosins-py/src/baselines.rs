@@ -2,7 +2,7 @@
 //! in `astrosins_core::{correct::mekf, bound}` and `astrosins_calib::smoother`.
 
 use crate::arrays::{check_cols, from_rows, row};
-use astrosins_calib::smoother::{self, MekfRun, StarSample};
+use astrosins_calib::smoother::{self, Output, Row, RunError, StarSample};
 use astrosins_core::bound::{self, BoundError, SteadyState};
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::correct::mekf::{self, MekfConfig, UpdateOutcome};
@@ -27,29 +27,166 @@ fn outcome_code(o: Option<UpdateOutcome>) -> i64 {
     }
 }
 
-/// Runs the MEKF (or, with `smooth=True`, the MEKF and the RTS smoother) over a whole pass.
-/// Returns a dict of arrays: `t, q, omega, bias, sigma, sigma_bias, cov` (6×6 error-state covariance
-/// of (δθ, δb) with truth = Λ̂ ∘ δΛ(δθ), b = b̂ + δb; one row per gyro sample from
-/// initialisation on), `nis, outcome` (per star sample; outcome 0 unused, 1 accepted, 2 gated,
-/// 3 initialised, 4 restarted, 5 invalid quaternion, 6 invalid noise, 7 rate-gated) and `core_s` (seconds spent
-/// in the Rust run, conversions excluded).
+/// Estimate rows as a dict of arrays: `t, q, omega, bias, sigma, sigma_bias` and, when asked,
+/// `cov` (N, 6, 6).
+fn rows_dict<'py>(py: Python<'py>, rows: &[Row], with_cov: bool) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("t", Array1::from_iter(rows.iter().map(|r| r.t)).into_pyarray(py))?;
+    out.set_item("q", from_rows(&rows.iter().map(|r| r.q.0).collect::<Vec<_>>()).into_pyarray(py))?;
+    out.set_item("omega", from_rows(&rows.iter().map(|r| r.omega).collect::<Vec<_>>()).into_pyarray(py))?;
+    out.set_item("bias", from_rows(&rows.iter().map(|r| r.bias).collect::<Vec<_>>()).into_pyarray(py))?;
+    out.set_item("sigma", from_rows(&rows.iter().map(Row::sigma_att).collect::<Vec<_>>()).into_pyarray(py))?;
+    out.set_item("sigma_bias", from_rows(&rows.iter().map(Row::sigma_bias).collect::<Vec<_>>()).into_pyarray(py))?;
+    if with_cov {
+        let mut cov = Array3::<f64>::zeros((rows.len(), 6, 6));
+        for (i, r) in rows.iter().enumerate() {
+            for (a, prow) in r.p.iter().enumerate() {
+                for (b, x) in prow.iter().enumerate() {
+                    cov[[i, a, b]] = *x;
+                }
+            }
+        }
+        out.set_item("cov", cov.into_pyarray(py))?;
+    }
+    Ok(out)
+}
+
+/// A chunk's results: the rows (MEKF) and, per star sample used, `nis` and `outcome`.
+fn output_dict<'py>(py: Python<'py>, out: &Output, with_cov: bool) -> PyResult<Bound<'py, PyDict>> {
+    let d = rows_dict(py, &out.rows, with_cov)?;
+    d.set_item("nis", Array1::from_iter(out.stars.iter().map(|s| s.nis)).into_pyarray(py))?;
+    d.set_item("outcome", Array1::from_iter(out.stars.iter().map(|s| outcome_code(s.outcome))).into_pyarray(py))?;
+    Ok(d)
+}
+
+fn run_error(e: &RunError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The MEKF (or the RTS smoother) fed in chunks (`astrosins_calib::smoother::MekfStream`). Rows fall
+/// on `t_0 − Tq + k·Tp` (every gyro sample without Tp); the smoother gives its rows after `finish`
+/// through `pop_smoothed`.
+#[pyclass(module = "astrosins._native")]
+#[derive(Debug)]
+pub struct MekfStream {
+    stream: smoother::MekfStream,
+    with_cov: bool,
+    core_s: f64,
+}
+
+#[pymethods]
+impl MekfStream {
+    /// One chunk: gyro `t_gyro` (N,), `dtheta` (N, 3) [rad, gyro axes]; AS `t_star` (M,), `q_star`
+    /// (M, 4), `valid` (M,), `r_star` (M, 3, 3) body-axes noise [rad²], in time order, the AS samples
+    /// up to the chunk's last gyro time included. Returns a dict: the MEKF rows this chunk completed
+    /// (`t, q, omega, bias, sigma, sigma_bias`, `cov` when asked) and `nis, outcome` of the AS
+    /// samples used (outcome 0 unused, 1 accepted, 2 gated, 3 initialised, 4 restarted, 5 invalid
+    /// quaternion, 6 invalid noise, 7 rate-gated).
+    #[allow(clippy::too_many_arguments)]
+    fn push<'py>(
+        &mut self,
+        py: Python<'py>,
+        t_gyro: PyReadonlyArray1<'py, f64>,
+        dtheta: PyReadonlyArray2<'py, f64>,
+        t_star: PyReadonlyArray1<'py, f64>,
+        q_star: PyReadonlyArray2<'py, f64>,
+        valid: PyReadonlyArray1<'py, bool>,
+        r_star: PyReadonlyArray3<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (tg, dth, ts, qs, va, rs) = (
+            t_gyro.as_array(),
+            dtheta.as_array(),
+            t_star.as_array(),
+            q_star.as_array(),
+            valid.as_array(),
+            r_star.as_array(),
+        );
+        check_cols("dtheta", &dth, 3)?;
+        check_cols("q_star", &qs, 4)?;
+        if dth.nrows() != tg.len() {
+            return Err(PyValueError::new_err(format!("t_gyro has {} rows and dtheta {}", tg.len(), dth.nrows())));
+        }
+        let m = ts.len();
+        if qs.nrows() != m || va.len() != m || rs.shape() != [m, 3, 3] {
+            return Err(PyValueError::new_err(format!(
+                "star arrays disagree: t_star {m}, q_star {}, valid {}, r_star {:?} (expected ({m}, 3, 3))",
+                qs.nrows(),
+                va.len(),
+                rs.shape()
+            )));
+        }
+        let t_g: Vec<f64> = tg.to_vec();
+        let d_g: Vec<[f64; 3]> = (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect();
+        let stars: Vec<StarSample> = (0..m)
+            .map(|i| {
+                let mut r = [[0.0; 3]; 3];
+                for (a, rrow) in r.iter_mut().enumerate() {
+                    for (b, x) in rrow.iter_mut().enumerate() {
+                        *x = rs[[i, a, b]];
+                    }
+                }
+                StarSample { t: ts[i], q: Quat(row::<4>(&qs, i)), r_body: r, valid: va[i] }
+            })
+            .collect();
+        let mut out = Output::default();
+        let (res, dt) = py.detach(|| {
+            let start = std::time::Instant::now();
+            let r = self.stream.push(&t_g, &d_g, &stars, &mut out);
+            (r, start.elapsed().as_secs_f64())
+        });
+        self.core_s += dt;
+        res.map_err(|e| run_error(&e))?;
+        output_dict(py, &out, self.with_cov)
+    }
+
+    /// Ends the stream: `nis, outcome` of the AS samples never reached (the smoother also runs its
+    /// backward pass here). A filter that never had an attitude is a `ValueError`.
+    fn finish<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mut out = Output::default();
+        let (res, dt) = py.detach(|| {
+            let start = std::time::Instant::now();
+            let r = self.stream.finish(&mut out);
+            (r, start.elapsed().as_secs_f64())
+        });
+        self.core_s += dt;
+        res.map_err(|e| run_error(&e))?;
+        output_dict(py, &out, self.with_cov)
+    }
+
+    /// After `finish`, the smoother's next rows (at most `max_rows`; none left: empty arrays).
+    fn pop_smoothed<'py>(&mut self, py: Python<'py>, max_rows: usize) -> PyResult<Bound<'py, PyDict>> {
+        let mut rows = Vec::with_capacity(max_rows.min(1 << 16));
+        self.stream.pop_smoothed(max_rows, &mut rows);
+        rows_dict(py, &rows, self.with_cov)
+    }
+
+    /// Seconds spent in the Rust passes so far (conversions excluded).
+    #[getter]
+    fn core_s(&self) -> f64 {
+        self.core_s
+    }
+
+    /// Forward instants the smoother holds (memory: `INSTANT_BYTES` each).
+    #[getter]
+    fn instants_held(&self) -> usize {
+        self.stream.instants_held()
+    }
+}
+
+/// A streaming MEKF, or with `smooth=True` the RTS smoother (`MekfStream`), for the configuration
+/// given (SI units, the Rust field names; no defaults of its own). `tp_s` None: a row at every gyro
+/// sample; `with_cov`: the 6×6 covariance of (δθ, δb) at every row (truth = Λ̂ ∘ δΛ(δθ),
+/// b = b̂ + δb); `q0`: the attitude at the start of the first increment (None: from the first valid
+/// AS sample).
 #[pyfunction]
 #[pyo3(signature = (
-    t_gyro, dtheta, t_star, q_star, valid, r_star, *, tq_s, arw_rad_rt_s, rrw_rad_s_rt_s,
-    star_noise_rad, gate_chi2, initial_attitude_sigma_rad, initial_bias_sigma_rad_s,
-    initial_bias_rad_s, scale_error, misalignment_rad, coning_correction, integration,
-    max_consecutive_rejections, max_update_rate_rad_s,
-    star_rate_noise_gain_per_deg_s, q0=None, smooth=false
+    *, tq_s, arw_rad_rt_s, rrw_rad_s_rt_s, star_noise_rad, gate_chi2, initial_attitude_sigma_rad,
+    initial_bias_sigma_rad_s, initial_bias_rad_s, scale_error, misalignment_rad, coning_correction,
+    integration, max_consecutive_rejections, max_update_rate_rad_s, star_rate_noise_gain_per_deg_s,
+    q0, tp_s, smooth, with_cov
 ))]
 #[allow(clippy::too_many_arguments)]
-fn mekf_run<'py>(
-    py: Python<'py>,
-    t_gyro: PyReadonlyArray1<'py, f64>,
-    dtheta: PyReadonlyArray2<'py, f64>,
-    t_star: PyReadonlyArray1<'py, f64>,
-    q_star: PyReadonlyArray2<'py, f64>,
-    valid: PyReadonlyArray1<'py, bool>,
-    r_star: PyReadonlyArray3<'py, f64>,
+fn mekf_stream(
     tq_s: f64,
     arw_rad_rt_s: f64,
     rrw_rad_s_rt_s: f64,
@@ -66,30 +203,10 @@ fn mekf_run<'py>(
     max_update_rate_rad_s: f64,
     star_rate_noise_gain_per_deg_s: f64,
     q0: Option<[f64; 4]>,
+    tp_s: Option<f64>,
     smooth: bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    let (tg, dth, ts, qs, va, rs) = (
-        t_gyro.as_array(),
-        dtheta.as_array(),
-        t_star.as_array(),
-        q_star.as_array(),
-        valid.as_array(),
-        r_star.as_array(),
-    );
-    check_cols("dtheta", &dth, 3)?;
-    check_cols("q_star", &qs, 4)?;
-    if dth.nrows() != tg.len() {
-        return Err(PyValueError::new_err(format!("t_gyro has {} rows and dtheta {}", tg.len(), dth.nrows())));
-    }
-    let m = ts.len();
-    if qs.nrows() != m || va.len() != m || rs.shape() != [m, 3, 3] {
-        return Err(PyValueError::new_err(format!(
-            "star arrays disagree: t_star {m}, q_star {}, valid {}, r_star {:?} (expected ({m}, 3, 3))",
-            qs.nrows(),
-            va.len(),
-            rs.shape()
-        )));
-    }
+    with_cov: bool,
+) -> PyResult<MekfStream> {
     let cfg = MekfConfig {
         tq_s,
         arw_rad_rt_s,
@@ -106,54 +223,8 @@ fn mekf_run<'py>(
         max_update_rate_rad_s,
         star_rate_noise_gain_per_deg_s,
     };
-    let t_g: Vec<f64> = tg.to_vec();
-    let d_g: Vec<[f64; 3]> = (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect();
-    let stars: Vec<StarSample> = (0..m)
-        .map(|i| {
-            let mut r = [[0.0; 3]; 3];
-            for (a, rrow) in r.iter_mut().enumerate() {
-                for (b, x) in rrow.iter_mut().enumerate() {
-                    *x = rs[[i, a, b]];
-                }
-            }
-            StarSample { t: ts[i], q: Quat(row::<4>(&qs, i)), r_body: r, valid: va[i] }
-        })
-        .collect();
-    let q0 = q0.map(Quat);
-    let (res, core_s) = py.detach(|| {
-        let start = std::time::Instant::now();
-        let r = if smooth {
-            smoother::smooth(&cfg, &t_g, &d_g, &stars, q0)
-        } else {
-            smoother::run_mekf(&cfg, &t_g, &d_g, &stars, q0)
-        };
-        (r, start.elapsed().as_secs_f64())
-    });
-    let run: MekfRun = res.map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let e = &run.estimates;
-    let out = PyDict::new(py);
-    out.set_item("t", Array1::from(e.t.clone()).into_pyarray(py))?;
-    out.set_item("q", from_rows(&e.q.iter().map(|q| q.0).collect::<Vec<_>>()).into_pyarray(py))?;
-    out.set_item("omega", from_rows(&e.omega).into_pyarray(py))?;
-    out.set_item("bias", from_rows(&e.bias).into_pyarray(py))?;
-    out.set_item("sigma", from_rows(&e.sigma_att).into_pyarray(py))?;
-    out.set_item("sigma_bias", from_rows(&e.sigma_bias).into_pyarray(py))?;
-    let mut cov = Array3::<f64>::zeros((e.p.len(), 6, 6));
-    for (i, p) in e.p.iter().enumerate() {
-        for (a, prow) in p.iter().enumerate() {
-            for (b, x) in prow.iter().enumerate() {
-                cov[[i, a, b]] = *x;
-            }
-        }
-    }
-    out.set_item("cov", cov.into_pyarray(py))?;
-    out.set_item("nis", Array1::from(run.star.iter().map(|s| s.nis).collect::<Vec<_>>()).into_pyarray(py))?;
-    out.set_item(
-        "outcome",
-        Array1::from(run.star.iter().map(|s| outcome_code(s.outcome)).collect::<Vec<_>>()).into_pyarray(py),
-    )?;
-    out.set_item("core_s", core_s)?;
-    Ok(out)
+    let stream = smoother::MekfStream::new(&cfg, q0.map(Quat), tp_s, smooth).map_err(|e| run_error(&e))?;
+    Ok(MekfStream { stream, with_cov, core_s: 0.0 })
 }
 
 fn steady_dict<'py>(py: Python<'py>, r: Result<SteadyState, BoundError>) -> PyResult<Bound<'py, PyDict>> {
@@ -270,7 +341,9 @@ fn name_of_integration(a: Algorithm) -> &'static str {
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(mekf_run, m)?)?;
+    m.add_function(wrap_pyfunction!(mekf_stream, m)?)?;
+    m.add_class::<MekfStream>()?;
+    m.add("INSTANT_BYTES", smoother::rts::INSTANT_BYTES)?;
     m.add_function(wrap_pyfunction!(mekf_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(farrenkopf, m)?)?;
     m.add_function(wrap_pyfunction!(riccati_steady_state, m)?)?;

@@ -1,6 +1,6 @@
 //! Bindings of the SINS estimator: thin wrappers over `astrosins_core::sins` and
-//! `astrosins_core::filter::savgol`. The batch loop (interleaving AS samples by time) lives here
-//! because it needs heap vectors; the core stays allocation-free.
+//! `astrosins_core::filter::savgol`. The stream object (interleaving AS samples by time, chunk by
+//! chunk) lives here because it needs heap queues; the core stays allocation-free.
 
 use crate::arrays::check_cols;
 use astrosins_core::calibration::GyroCalibration;
@@ -15,6 +15,7 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::collections::VecDeque;
 
 /// Savitzky–Golay coefficients in "dot" order (scipy's `savgol_coeffs(..., pos=pos, use="dot")`).
 #[pyfunction]
@@ -117,7 +118,8 @@ fn sins_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
-type RunOut<'py> = (
+/// Estimate rows as numpy arrays: (t, q, omega, bias, corrected, sigma[att rad, bias rad/s], quality).
+type Rows<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, numpy::PyArray2<f64>>,
     Bound<'py, numpy::PyArray2<f64>>,
@@ -125,7 +127,6 @@ type RunOut<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, numpy::PyArray2<f64>>,
     Bound<'py, PyArray1<bool>>,
-    Bound<'py, PyDict>,
 );
 
 fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDict>> {
@@ -148,13 +149,152 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
-/// Runs the streaming SINS over whole arrays: gyro `t` (N,), `dtheta` (N, 3) [rad, gyro axes];
-/// AS `t` (M,), `q` (M, 4), `valid` (M,) (non-zero = valid). Returns
-/// (t, q, omega, bias, corrected, sigma[att rad, bias rad/s], quality, counters).
+/// The streaming SINS fed in chunks: the core estimator and the AS samples not yet due (an AS
+/// sample is pushed before the gyro sample of its time, both on one clock; samples after the last
+/// gyro sample are never pushed). Heap here, not in the core.
+#[pyclass(module = "astrosins._native")]
+#[derive(Debug)]
+pub struct SinsStream {
+    sins: Sins,
+    pending: VecDeque<(f64, Quat, bool)>,
+    /// An AS sample up to this after a gyro time is pushed before that gyro sample.
+    tol_s: f64,
+    last_gyro_t: f64,
+    finished: bool,
+}
+
+impl SinsStream {
+    fn feed(&mut self, gyro: &[(f64, [f64; 3])], out: &mut Vec<SinsEstimate>) {
+        for &(t, d) in gyro {
+            while let Some(&(ts, q, v)) = self.pending.front() {
+                if ts > t + self.tol_s {
+                    break;
+                }
+                let _ = self.sins.push_star(ts, q, v);
+                self.pending.pop_front();
+            }
+            let _ = self.sins.push_gyro(t, d);
+            self.last_gyro_t = t;
+            while let Some(e) = self.sins.pop_estimate() {
+                out.push(e);
+            }
+        }
+    }
+}
+
+fn rows<'py>(py: Python<'py>, est: &[SinsEstimate]) -> Rows<'py> {
+    let n = est.len();
+    let mut t = Array1::<f64>::zeros(n);
+    let mut q = Array2::<f64>::zeros((n, 4));
+    let mut w = Array2::<f64>::zeros((n, 3));
+    let mut b = Array2::<f64>::zeros((n, 3));
+    let mut c = Array1::<bool>::from_elem(n, false);
+    let mut s = Array2::<f64>::zeros((n, 2));
+    let mut quality = Array1::<bool>::from_elem(n, true);
+    for (i, e) in est.iter().enumerate() {
+        t[i] = e.t_s;
+        for j in 0..4 {
+            q[[i, j]] = e.q_bi.0[j];
+        }
+        for j in 0..3 {
+            w[[i, j]] = e.omega_b_rad_s[j];
+            b[[i, j]] = e.bias_rad_s[j];
+        }
+        c[i] = e.corrected;
+        quality[i] = e.quality;
+        s[[i, 0]] = e.attitude_sigma_rad;
+        s[[i, 1]] = e.bias_sigma_rad_s;
+    }
+    (
+        t.into_pyarray(py),
+        q.into_pyarray(py),
+        w.into_pyarray(py),
+        b.into_pyarray(py),
+        c.into_pyarray(py),
+        s.into_pyarray(py),
+        quality.into_pyarray(py),
+    )
+}
+
+#[pymethods]
+impl SinsStream {
+    /// One chunk: gyro `t` (N,), `dtheta` (N, 3) [rad, gyro axes]; AS `t` (M,), `q` (M, 4), `valid`
+    /// (M,) (non-zero = valid), in time order, every AS sample up to the chunk's last gyro time
+    /// included (a sample due before an earlier chunk's gyro sample is refused). Returns the
+    /// estimate rows this chunk completed.
+    fn push<'py>(
+        &mut self,
+        py: Python<'py>,
+        gyro_t: PyReadonlyArray1<'py, f64>,
+        gyro_dtheta: PyReadonlyArray2<'py, f64>,
+        star_t: PyReadonlyArray1<'py, f64>,
+        star_q: PyReadonlyArray2<'py, f64>,
+        star_valid: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Rows<'py>> {
+        if self.finished {
+            return Err(PyValueError::new_err("SinsStream.push after finish"));
+        }
+        let (gt, gd) = (gyro_t.as_array(), gyro_dtheta.as_array());
+        check_cols("gyro_dtheta", &gd, 3)?;
+        if gd.nrows() != gt.len() {
+            return Err(PyValueError::new_err(format!("gyro_t has {} rows, gyro_dtheta {}", gt.len(), gd.nrows())));
+        }
+        let (st, sq, sv) = (star_t.as_array(), star_q.as_array(), star_valid.as_array());
+        check_cols("star_q", &sq, 4)?;
+        if sq.nrows() != st.len() || sv.len() != st.len() {
+            return Err(PyValueError::new_err(format!(
+                "star_t has {} rows, star_q {}, star_valid {}",
+                st.len(),
+                sq.nrows(),
+                sv.len()
+            )));
+        }
+        if let Some(&ts) = st.iter().find(|&&ts| ts <= self.last_gyro_t + self.tol_s) {
+            return Err(PyValueError::new_err(format!(
+                "star sample at t = {ts} s given after the gyro samples up to t = {} s: a chunk must bring \
+                 the star samples up to its last gyro time",
+                self.last_gyro_t
+            )));
+        }
+        let gyro: Vec<(f64, [f64; 3])> = (0..gt.len()).map(|i| (gt[i], [gd[[i, 0]], gd[[i, 1]], gd[[i, 2]]])).collect();
+        self.pending.extend(
+            (0..st.len()).map(|i| (st[i], Quat([sq[[i, 0]], sq[[i, 1]], sq[[i, 2]], sq[[i, 3]]]), sv[i] != 0.0)),
+        );
+        let est = py.detach(|| {
+            let mut out = Vec::with_capacity(gyro.len() / 2 + 8);
+            self.feed(&gyro, &mut out);
+            out
+        });
+        Ok(rows(py, &est))
+    }
+
+    /// Ends the stream (the core's flush): the last estimate rows. AS samples after the last gyro
+    /// sample are not used.
+    fn finish<'py>(&mut self, py: Python<'py>) -> PyResult<Rows<'py>> {
+        if self.finished {
+            return Err(PyValueError::new_err("SinsStream.finish called twice"));
+        }
+        self.finished = true;
+        self.pending.clear();
+        self.sins.flush();
+        let mut out = Vec::new();
+        while let Some(e) = self.sins.pop_estimate() {
+            out.push(e);
+        }
+        Ok(rows(py, &out))
+    }
+
+    /// The estimator's event counters so far.
+    fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        counters_dict(py, &self.sins.counters())
+    }
+}
+
+/// A streaming SINS (`SinsStream`) for the configuration given (SI units, the Rust field names;
+/// the enums by name; no defaults of its own).
 #[pyfunction]
 #[pyo3(signature = (
-    gyro_t, gyro_dtheta, star_t, star_q, star_valid, *,
-    tq_s, to_s, tp_s, sg_window, sg_order, sg_in_integration, dp5_substeps,
+    *, tq_s, to_s, tp_s, sg_window, sg_order, sg_in_integration, dp5_substeps,
     arw_rad_rt_s, rrw_rad_s_rt_s, star_noise_rad, gains, g1, g2_per_s,
     rate_threshold_rad_s, gap_reset_s, forecast_window_s, forecast_z, gate_sigma,
     initial_bias_rad_s, initial_bias_sigma_rad_s, initial_attitude_sigma_rad, initial_quaternion,
@@ -163,13 +303,7 @@ fn counters_dict<'py>(py: Python<'py>, c: &Counters) -> PyResult<Bound<'py, PyDi
     star_time_sigma_s
 ))]
 #[allow(clippy::too_many_arguments)]
-fn sins_run<'py>(
-    py: Python<'py>,
-    gyro_t: PyReadonlyArray1<'py, f64>,
-    gyro_dtheta: PyReadonlyArray2<'py, f64>,
-    star_t: PyReadonlyArray1<'py, f64>,
-    star_q: PyReadonlyArray2<'py, f64>,
-    star_valid: PyReadonlyArray1<'py, f64>,
+fn sins_stream(
     tq_s: f64,
     to_s: f64,
     tp_s: f64,
@@ -203,7 +337,7 @@ fn sins_run<'py>(
     gyro_rate_limit_rad_s: f64,
     star_rate_noise_gain_per_deg_s: f64,
     star_time_sigma_s: f64,
-) -> PyResult<RunOut<'py>> {
+) -> PyResult<SinsStream> {
     let covariance = parse_covariance(covariance)?;
     let gains = parse_gains(gains, g1, g2_per_s)?;
     let mode = parse_mode(mode)?;
@@ -238,86 +372,22 @@ fn sins_run<'py>(
         star_rate_noise_gain_per_deg_s,
         star_time_sigma_s,
     };
-    let mut sins = Sins::new(&cfg).map_err(|e| {
+    let sins = Sins::new(&cfg).map_err(|e| {
         PyValueError::new_err(format!("invalid SINS configuration: {}", describe_config_error(&e, &cfg)))
     })?;
-    let (gt, gd) = (gyro_t.as_array(), gyro_dtheta.as_array());
-    check_cols("gyro_dtheta", &gd, 3)?;
-    if gd.nrows() != gt.len() {
-        return Err(PyValueError::new_err(format!("gyro_t has {} rows, gyro_dtheta {}", gt.len(), gd.nrows())));
-    }
-    let (st, sq, sv) = (star_t.as_array(), star_q.as_array(), star_valid.as_array());
-    check_cols("star_q", &sq, 4)?;
-    if sq.nrows() != st.len() || sv.len() != st.len() {
-        return Err(PyValueError::new_err(format!(
-            "star_t has {} rows, star_q {}, star_valid {}",
-            st.len(),
-            sq.nrows(),
-            sv.len()
-        )));
-    }
-    let gyro: Vec<(f64, [f64; 3])> = (0..gt.len()).map(|i| (gt[i], [gd[[i, 0]], gd[[i, 1]], gd[[i, 2]]])).collect();
-    let star: Vec<(f64, Quat, bool)> =
-        (0..st.len()).map(|i| (st[i], Quat([sq[[i, 0]], sq[[i, 1]], sq[[i, 2]], sq[[i, 3]]]), sv[i] != 0.0)).collect();
-    let (est, counters) = py.detach(move || {
-        let mut out: Vec<SinsEstimate> = Vec::with_capacity(gyro.len() / 2 + 8);
-        let mut k = 0;
-        // AS samples are pushed before the gyro sample of the same time (both on one clock).
-        let tol = 0.25 * tq_s;
-        for &(t, d) in &gyro {
-            while k < star.len() && star[k].0 <= t + tol {
-                let (ts, q, v) = star[k];
-                let _ = sins.push_star(ts, q, v);
-                k += 1;
-            }
-            let _ = sins.push_gyro(t, d);
-            while let Some(e) = sins.pop_estimate() {
-                out.push(e);
-            }
-        }
-        sins.flush();
-        while let Some(e) = sins.pop_estimate() {
-            out.push(e);
-        }
-        (out, sins.counters())
-    });
-    let n = est.len();
-    let mut t = Array1::<f64>::zeros(n);
-    let mut q = Array2::<f64>::zeros((n, 4));
-    let mut w = Array2::<f64>::zeros((n, 3));
-    let mut b = Array2::<f64>::zeros((n, 3));
-    let mut c = Array1::<bool>::from_elem(n, false);
-    let mut s = Array2::<f64>::zeros((n, 2));
-    let mut quality = Array1::<bool>::from_elem(n, true);
-    for (i, e) in est.iter().enumerate() {
-        t[i] = e.t_s;
-        for j in 0..4 {
-            q[[i, j]] = e.q_bi.0[j];
-        }
-        for j in 0..3 {
-            w[[i, j]] = e.omega_b_rad_s[j];
-            b[[i, j]] = e.bias_rad_s[j];
-        }
-        c[i] = e.corrected;
-        quality[i] = e.quality;
-        s[[i, 0]] = e.attitude_sigma_rad;
-        s[[i, 1]] = e.bias_sigma_rad_s;
-    }
-    Ok((
-        t.into_pyarray(py),
-        q.into_pyarray(py),
-        w.into_pyarray(py),
-        b.into_pyarray(py),
-        c.into_pyarray(py),
-        s.into_pyarray(py),
-        quality.into_pyarray(py),
-        counters_dict(py, &counters)?,
-    ))
+    Ok(SinsStream {
+        sins,
+        pending: VecDeque::new(),
+        tol_s: 0.25 * tq_s,
+        last_gyro_t: f64::NEG_INFINITY,
+        finished: false,
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(savgol_coeffs, m)?)?;
-    m.add_function(wrap_pyfunction!(sins_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sins_stream, m)?)?;
+    m.add_class::<SinsStream>()?;
     m.add_function(wrap_pyfunction!(sins_defaults, m)?)?;
     Ok(())
 }

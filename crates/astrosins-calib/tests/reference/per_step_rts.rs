@@ -1,26 +1,9 @@
-//! Whole-pass MEKF runs and the Rauch–Tung–Striebel smoother over a forward MEKF pass
-//! (post-processing; heap allowed).
-//!
-//! [`run_mekf`] merges a gyro stream and an AS stream on one clock and drives the core
-//! [`Mekf`]: every increment is propagated, then every AS sample whose time tag is ≤ the gyro time
-//! (within [`TIME_TOL_S`]) updates. An AS sample tagged between two gyro times (not on the gyro
-//! clock) is carried to the next gyro time with the current rate estimate, `Λ_m ← Λ_m ∘ Λ(ω̂ Δt)`
-//! (first order in Δt ≤ Tq; `astrosins.estimate.run` first retimes such samples onto the gyro clock
-//! with the increments themselves, `astrosins_core::retime`, so this carry is only the fallback).
-//!
-//! [`smooth`] runs the same forward pass, storing at every gyro step k the prior (after propagation)
-//! and posterior (after the updates at t_k) state and covariance and the transition Φ_k from
-//! t_{k−1} to t_k, then the backward RTS pass on the error state (Rauch, Tung & Striebel 1965,
-//! AIAA J. 3(8); Crassidis & Junkins, *Optimal Estimation of Dynamic Systems*, 2nd ed., §5.4.2,
-//! applied to the multiplicative error state as in Markley & Crassidis 2014 §6.2):
-//! - `C_k = P⁺_k Φ_{k+1}ᵀ (P⁻_{k+1})⁻¹`;
-//! - the smoothed error at k+1 relative to the forward prior: `δθ = 2 vect(Λ̃⁻_{k+1} ∘ Λˢ_{k+1})`,
-//!   `δb = bˢ_{k+1} − b⁻_{k+1}`; the correction at k: `(δθ_k, δb_k) = C_k (δθ, δb)`;
-//! - `Λˢ_k = Λ⁺_k ∘ Λ(δθ_k)`, `bˢ_k = b⁺_k + δb_k`, `Pˢ_k = P⁺_k + C_k (Pˢ_{k+1} − P⁻_{k+1}) C_kᵀ`.
-//!
-//! The reference of the linearisation is the forward trajectory itself (whose error state is reset to
-//! zero after every update), so the forward a-posteriori and a-priori error means are zero and only
-//! the smoothed corrections propagate backwards. Memory: ≈1 KB per gyro sample.
+//! The whole-pass RTS smoother as it was before the streaming one (`src/smoother/`): it stores
+//! every gyro step (prior, posterior, Φ) and runs the backward pass per gyro sample. Kept here, for
+//! the tests only, as the reference the instant-based smoother must reproduce to rounding (and the
+//! forward MEKF bit for bit). Equations: Rauch, Tung & Striebel 1965 (AIAA J. 3(8)); Crassidis &
+//! Junkins, *Optimal Estimation of Dynamic Systems*, 2nd ed., §5.4.2.
+#![allow(dead_code)]
 
 use astrosins_core::correct::mekf::{Mekf, MekfConfig, MekfConfigError, UpdateOutcome};
 use astrosins_core::math::{error_vector, mat3, vec3, Mat3, Quat, Vec3};
