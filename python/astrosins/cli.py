@@ -194,9 +194,8 @@ def estimate(
     ] = None,
 ) -> None:
     """Estimate attitude, rate and bias from telemetry."""
-    from astrosins import config as cfg
     from astrosins import estimate as est_mod
-    from astrosins import io
+    from astrosins import io, streaming
 
     with _user_errors("estimate"):
         if method not in est_mod.METHODS:
@@ -204,44 +203,22 @@ def estimate(
         io.check_output_file(out, inputs=(gyro, star, config, calibration))
         if star is None and initial_quaternion is None:
             raise ValueError("without --star, pure inertial propagation needs --initial-quaternion q0,q1,q2,q3")
-        g = io.read_gyro(gyro)
-        s = None
-        if star is not None:
-            s = io.read_star(star)
-            io.check_same_clock(g, s, gyro, star)
         q0 = est_mod.parse_quaternion(initial_quaternion) if initial_quaternion else None
-        conf = cfg.load_config(config)
-        if config is None:
-            from astrosins import characterize as ch_mod
-
-            learned = ch_mod.characterize(g, s)
-            conf = cfg.EstimatorConfig(noise=learned.noise)
-            noise_lines = [f"warning: {w}" for w in learned.warnings] + [ch_mod.summary_line(learned)]
-        else:
-            noise_lines = [f"noise: from {config}"]
         cal = None
         if calibration is not None:
             from astrosins.calibrate import read_calibration_json
 
             cal = read_calibration_json(calibration)
-        from astrosins.baselines import GyroGapError
-
-        info: dict[str, object] = {}
-        try:
-            result = est_mod.run(method, g, s, config=conf, calibration=cal, initial_quaternion=q0, info=info)
-        except GyroGapError as exc:
-            raise ValueError(f"{gyro}: {exc}") from None
-        epoch = _telemetry_epoch(gyro)
-        if epoch:  # absolute time of t = 0 (meta.json of astrosins simulate), carried into the file's header
-            from dataclasses import replace
-
-            result = replace(result, epoch=epoch)
-        io.write_estimate(out, result)
-    for line in noise_lines:
+        # Files of any length in bounded memory: read in chunks, rows written as they come (atomically).
+        result = streaming.estimate_files(
+            method, gyro, star, out, config_path=config, calibration=cal, initial_quaternion=q0,
+            epoch=_telemetry_epoch(gyro),
+        )  # fmt: skip
+    for line in result.noise_lines:
         typer.echo(line, err=True)
-    if info.get("retimed"):
-        console.print(f"{star}: {info['retimed']} star samples retimed onto the gyro clock")
-    console.print(f"wrote {out}: {len(result)} estimates ({method})")
+    if result.retimed:
+        console.print(f"{star}: {result.retimed} star samples retimed onto the gyro clock")
+    console.print(f"wrote {out}: {result.rows} estimates ({method})")
 
 
 def _telemetry_epoch(gyro: Path) -> str:

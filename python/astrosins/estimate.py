@@ -51,21 +51,32 @@ def parse_quaternion(text: str | Sequence[float]) -> np.ndarray:
 def _retime_targets(gyro: GyroData, star: StarData, to_grid_s: float | None) -> tuple[np.ndarray, np.ndarray]:
     """(targets, mask): the gyro-clock instant each star row goes to and whether it is carried there."""
     tg = np.asarray(gyro.t, dtype=np.float64)
-    ts = np.asarray(star.t, dtype=np.float64)
     tq = float(gyro.tq_s)
     t_start = float(tg[0]) - tq
+    # The gyro-clock instants: the sample times, and t_gyro[0] − Tq where the first increment starts.
+    nodes = np.concatenate([[t_start], tg])
+    return retime_targets(nodes, (t_start, float(tg[-1])), star, tq, to_grid_s)
+
+
+def retime_targets(
+    nodes: np.ndarray, span: tuple[float, float], star: StarData, tq_s: float, to_grid_s: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`retime_star`'s targets and mask for the star rows against gyro-clock ``nodes`` (all of
+    them, or a run of consecutive ones bracketing every row) of a gyro record spanning
+    ``span`` = (t_gyro[0] − Tq, t_gyro[−1])."""
+    ts = np.asarray(star.t, dtype=np.float64)
+    t_start, t_end = span
     if to_grid_s is None:
-        # The nearest gyro-clock instant: a sample time, or t_gyro[0] − Tq where the first increment starts.
-        nodes = np.concatenate([[t_start], tg])
+        # The nearest gyro-clock instant.
         i = np.clip(np.searchsorted(nodes, ts), 1, len(nodes) - 1)
         target = np.where(np.abs(ts - nodes[i - 1]) <= np.abs(nodes[i] - ts), nodes[i - 1], nodes[i])
         near = np.ones(len(ts), dtype=bool)
     else:
         # The SINS's To grid t_gyro[0] − Tq + k·To; only when within Tq/2 of τ (else: the SINS's own handling).
         target = t_start + np.round((ts - t_start) / to_grid_s) * to_grid_s
-        near = np.abs(target - ts) <= 0.5 * tq
+        near = np.abs(target - ts) <= 0.5 * tq_s
     norm_ok = np.abs(np.linalg.norm(star.q, axis=1) - 1.0) <= UNIT_NORM_TOL
-    inside = (ts >= t_start) & (ts <= tg[-1]) & (target >= t_start) & (target <= tg[-1])
+    inside = (ts >= t_start) & (ts <= t_end) & (target >= t_start) & (target <= t_end)
     off = np.abs(target - ts) > ON_CLOCK_TOL_S
     mask = near & off & inside & np.asarray(star.valid, dtype=bool) & norm_ok & np.isfinite(ts)
     return target, mask
@@ -162,11 +173,18 @@ def run(
         )
     if star is None:
         raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
+    run_fn = baselines.run_smoother if method == "smoother" else baselines.run_mekf
+    return run_fn(gyro, star, mekf_config(method, config), noise=config.noise, calibration=calibration)
+
+
+def mekf_config(method: str, config: EstimatorConfig) -> baselines.MekfConfig:
+    """The ``[mekf]`` configuration of ``method`` (``mekf``, ``mekf-gated``, ``smoother``): the head
+    noise and rate gain of ``[sensors]`` unless ``[mekf]`` sets them, the SINS's rate gate for
+    ``mekf-gated``."""
     cfg = _mekf_with_sensor_heads(baselines.MekfConfig.from_toml(config.mekf), config)
     if method == "mekf-gated" and cfg.max_update_rate_deg_s is None:
         cfg = replace(cfg, max_update_rate_deg_s=sins.SinsConfig.from_toml(config.sins).rate_threshold_deg_s)
-    run_fn = baselines.run_smoother if method == "smoother" else baselines.run_mekf
-    return run_fn(gyro, star, cfg, noise=config.noise, calibration=calibration)
+    return cfg
 
 
 def _mekf_with_sensor_heads(cfg: Any, config: EstimatorConfig) -> Any:

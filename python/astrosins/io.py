@@ -87,16 +87,22 @@ def read_text(path: str | os.PathLike[str], error: type[ValueError] = TelemetryE
 @dataclass(frozen=True)
 class _Table:
     """The columns of a file as read (float64, or the raw values where unparsable), with the file
-    line of each data row (CSV; None for Parquet) for the messages."""
+    line of each data row (CSV; None for Parquet) for the messages. A chunk of a file read in
+    pieces (:mod:`astrosins.iostream`) starts at data row ``row0 + 1``."""
 
     path: Path
     cols: dict[str, np.ndarray]
     lines: np.ndarray | None
+    row0: int = 0
+
+    def row(self, i: int) -> int:
+        """The file's row number (from 1) of the 0-based data row ``i``."""
+        return self.row0 + i + 1
 
     def at(self, i: int) -> str:
         """``file:line: row r`` of the 0-based data row ``i`` (``file: row r`` for Parquet)."""
         where = f"{self.path}:{int(self.lines[i])}" if self.lines is not None else str(self.path)
-        return f"{where}: row {i + 1}"
+        return f"{where}: row {self.row(i)}"
 
 
 def _is_parquet(path: Path) -> bool:
@@ -204,9 +210,14 @@ def _check_increasing(table: _Table, t: F64, idx: np.ndarray | None = None, what
     bad = np.nonzero(np.diff(t[idx]) <= 0)[0]
     if len(bad):
         i, prev = int(idx[bad[0] + 1]), int(idx[bad[0]])
-        raise TelemetryError(
-            f"{table.at(i)}, column t: time does not increase{what} ({t[prev]:.9g} at row {prev + 1}, then {t[i]:.9g})"
-        )
+        raise time_error(table, i, float(t[i]), float(t[prev]), table.row(prev), what)
+
+
+def time_error(table: _Table, i: int, t_i: float, t_prev: float, row_prev: int, what: str = "") -> TelemetryError:
+    """Row ``i``'s time does not increase after ``t_prev`` at file row ``row_prev``."""
+    return TelemetryError(
+        f"{table.at(i)}, column t: time does not increase{what} ({t_prev:.9g} at row {row_prev}, then {t_i:.9g})"
+    )
 
 
 def _check_quaternions(table: _Table, q: F64, rows: np.ndarray | None = None) -> F64:
@@ -229,9 +240,13 @@ def read_gyro(path: str | Path) -> GyroData:
     table = _read_table(Path(path))
     t, *d = _require(table, GYRO_COLUMNS)
     if len(t) < 2:
-        raise TelemetryError(f"{table.path}: {len(t)} data row; at least 2 are needed (Tq is their spacing)")
+        raise too_few_gyro_rows(table.path, len(t))
     _check_increasing(table, t)
     return GyroData(t, np.column_stack(d))
+
+
+def too_few_gyro_rows(path: Path, n: int) -> TelemetryError:
+    return TelemetryError(f"{path}: {n} data row; at least 2 are needed (Tq is their spacing)")
 
 
 def read_star(path: str | Path) -> StarData:
@@ -241,6 +256,16 @@ def read_star(path: str | Path) -> StarData:
     no estimator uses it; its time must still be finite. Time must increase within each head (heads
     may share instants)."""
     table = _read_table(Path(path))
+    star, head = star_columns(table)
+    for hd in np.unique(head) if head is not None else [None]:
+        idx = np.arange(len(star)) if hd is None else np.nonzero(head == hd)[0]
+        _check_increasing(table, star.t, idx, "" if hd is None else f" within head {hd}")
+    return star
+
+
+def star_columns(table: _Table) -> tuple[StarData, np.ndarray | None]:
+    """The star stream of a table (:func:`read_star`'s checks but the time order) and its ``head``
+    column as read (None without one)."""
     (t,) = _require(table, ("t",))
     valid = None
     if "valid" in table.cols:
@@ -259,10 +284,7 @@ def read_star(path: str | Path) -> StarData:
             i = int(bad[0])
             raise TelemetryError(f"{table.at(i)}, column head: {h[i]} is not a head index (an integer)")
         head = h.astype(np.int64)
-    for hd in np.unique(head) if head is not None else [None]:
-        idx = np.arange(len(t)) if hd is None else np.nonzero(head == hd)[0]
-        _check_increasing(table, t, idx, "" if hd is None else f" within head {hd}")
-    return StarData.from_arrays(t, quat, valid, head)
+    return StarData.from_arrays(t, quat, valid, head), head
 
 
 def check_same_clock(gyro: GyroData, star: StarData, gyro_path: str | Path, star_path: str | Path) -> None:
@@ -273,10 +295,18 @@ def check_same_clock(gyro: GyroData, star: StarData, gyro_path: str | Path, star
     t0, t1 = float(gyro.t[0]) - gyro.tq_s, float(gyro.t[-1])
     ts = star.t[star.valid]
     if len(ts) and not np.any((ts >= t0) & (ts <= t1)):
-        raise TelemetryError(
-            f"{star_path}: no valid star time within the gyro span of {gyro_path} "
-            f"[{t0:.6g}, {t1:.6g}] s (star t from {ts[0]:.6g} to {ts[-1]:.6g} s); both must use one clock"
-        )
+        raise clock_error(gyro_path, star_path, (t0, t1), (float(ts[0]), float(ts[-1])))
+
+
+def clock_error(
+    gyro_path: str | Path, star_path: str | Path, gyro_span: tuple[float, float], star_span: tuple[float, float]
+) -> TelemetryError:
+    """No valid star time within the gyro span (:func:`check_same_clock`)."""
+    (t0, t1), (s0, s1) = gyro_span, star_span
+    return TelemetryError(
+        f"{star_path}: no valid star time within the gyro span of {gyro_path} "
+        f"[{t0:.6g}, {t1:.6g}] s (star t from {s0:.6g} to {s1:.6g} s); both must use one clock"
+    )
 
 
 def read_truth(path: str | Path) -> TruthData:
@@ -329,7 +359,7 @@ def write_table(
 ) -> None:
     """Writes an (N, len(columns)) array as CSV (full float precision) or Parquet, atomically, with
     the ``header`` metadata that :func:`read_header` returns (empty values are left out)."""
-    meta = {k: str(v) for k, v in (header or {}).items() if v not in (None, "")}
+    meta = header_pairs(header)
     path = Path(path)
     data = np.asarray(data, dtype=np.float64)
     if data.ndim != 2 or data.shape[1] != len(columns):
@@ -347,9 +377,29 @@ def write_table(
                 table = table.replace_schema_metadata({f"astrosins:{k}": v for k, v in meta.items()})
             pq.write_table(table, tmp)
         else:
-            fmt = ["%d" if c in int_columns else "%.17g" for c in columns]
-            lines = [f"# {k} = {v}" for k, v in meta.items()]
-            np.savetxt(tmp, data, delimiter=",", header="\n".join([*lines, ",".join(columns)]), comments="", fmt=fmt)
+            np.savetxt(
+                tmp,
+                data,
+                delimiter=",",
+                header=csv_header(columns, meta),
+                comments="",
+                fmt=csv_formats(columns, int_columns),
+            )
+
+
+def header_pairs(header: dict[str, str] | None) -> dict[str, str]:
+    """The metadata written into a file's header (empty values left out)."""
+    return {k: str(v) for k, v in (header or {}).items() if v not in (None, "")}
+
+
+def csv_header(columns: Sequence[str], meta: dict[str, str]) -> str:
+    """The ``# key = value`` lines and the column row of a CSV file (without the last line break)."""
+    return "\n".join([*(f"# {k} = {v}" for k, v in meta.items()), ",".join(columns)])
+
+
+def csv_formats(columns: Sequence[str], int_columns: Sequence[str]) -> list[str]:
+    """Every float at full precision (17 significant digits), integers as such."""
+    return ["%d" if c in int_columns else "%.17g" for c in columns]
 
 
 def write_gyro(path: str | Path, gyro: GyroData) -> None:
@@ -365,9 +415,9 @@ def write_truth(path: str | Path, truth: TruthData) -> None:
     write_table(path, TRUTH_COLUMNS, np.column_stack([truth.t, truth.q, truth.omega]))
 
 
-def write_estimate(path: str | Path, est: EstimateData) -> None:
-    """The estimate file (DESIGN.md §3), with its method and epoch in the header and, when the
-    method flags rows it cannot vouch for, a ``quality`` column (1 = good, 0 = cannot vouch)."""
+def estimate_columns(est: EstimateData) -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]:
+    """(columns, integer columns, data) of the estimate file: the ``sx, sy, sz`` columns when the
+    method gives σ, the ``quality`` column when it flags rows it cannot vouch for."""
     cols: tuple[str, ...] = ESTIMATE_COLUMNS
     parts = [est.t, est.q, est.omega, est.bias]
     if est.sigma is not None:
@@ -377,4 +427,11 @@ def write_estimate(path: str | Path, est: EstimateData) -> None:
     if est.quality is not None:
         cols, ints = (*cols, "quality"), ("quality",)
         parts.append(np.asarray(est.quality, dtype=np.float64))
-    write_table(path, cols, np.column_stack(parts), int_columns=ints, header={"method": est.method, "epoch": est.epoch})
+    return cols, ints, np.column_stack(parts)
+
+
+def write_estimate(path: str | Path, est: EstimateData) -> None:
+    """The estimate file (DESIGN.md §3), with its method and epoch in the header and, when the
+    method flags rows it cannot vouch for, a ``quality`` column (1 = good, 0 = cannot vouch)."""
+    cols, ints, data = estimate_columns(est)
+    write_table(path, cols, data, int_columns=ints, header={"method": est.method, "epoch": est.epoch})

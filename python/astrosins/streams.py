@@ -1,0 +1,281 @@
+"""Every estimator as a stream: chunks of telemetry in, the estimate rows completed so far out
+(bounded memory over a pass of any length; docs/telemetry.md "Long passes").
+
+The numerics are the native streams (``_native.SinsStream``, ``_native.MekfStream``: the same code
+as :func:`astrosins.sins.run_sins` and :func:`astrosins.baselines.run_mekf` on whole arrays, so a
+pass fed in chunks gives the same rows bit for bit). This module adds what the whole-array entry
+points do on the arrays: the star samples retimed onto the gyro clock for the MEKF and smoother
+(:func:`astrosins.estimate.retime_star`, chunk by chunk, in the same order), the per-sample AS noise,
+the gyro gap check, and the rows as :class:`~astrosins.telemetry.EstimateData` chunks.
+
+Each stream's :meth:`push` takes a gyro chunk and the star samples up to ``star_until_s`` (every
+sample with t ≤ it, and none later: the caller reads the star file up to there), and returns the
+rows it completed; :meth:`finish` the last ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from astrosins import _native, baselines, estimate, sins
+from astrosins.baselines import GYRO_GAP_FACTOR, GyroGapError
+from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
+
+#: Rows popped from the smoother at a time after its backward pass.
+SMOOTHED_ROWS = 1 << 16
+
+
+def _empty_star() -> StarData:
+    return StarData(np.zeros(0), np.zeros((0, 4)), np.zeros(0, dtype=bool), np.zeros(0, dtype=np.int64))
+
+
+def _concat_star(a: StarData, b: StarData) -> StarData:
+    return StarData(
+        np.concatenate([a.t, b.t]),
+        np.concatenate([a.q, b.q]),
+        np.concatenate([a.valid, b.valid]),
+        np.concatenate([a.head, b.head]),
+    )
+
+
+def _take(s: StarData, rows: np.ndarray) -> StarData:
+    return StarData(s.t[rows], s.q[rows], s.valid[rows], s.head[rows])
+
+
+class GapCheck:
+    """:class:`~astrosins.baselines.GyroGapError` across chunks (rows counted from 1 over the file)."""
+
+    def __init__(self, tq_s: float) -> None:
+        self.tq_s = tq_s
+        self.last_t: float | None = None
+        self.rows = 0
+
+    def check(self, gyro: GyroData) -> None:
+        t = gyro.t if self.last_t is None else np.concatenate([[self.last_t], gyro.t])
+        gaps = np.nonzero(np.diff(t) > GYRO_GAP_FACTOR * self.tq_s)[0]
+        if len(gaps):
+            k = int(gaps[0]) + 1  # index in t of the sample after the gap
+            row = self.rows + k + (1 if self.last_t is None else 0)
+            raise GyroGapError(row, float(t[k]), float(t[k - 1]), self.tq_s)
+        self.rows += len(gyro)
+        self.last_t = float(gyro.t[-1])
+
+
+class Retimer:
+    """:func:`astrosins.estimate.retime_star` (to the nearest gyro sample) over a stream, giving the
+    star rows in the order of the whole-array call (time after retiming, file order for ties).
+
+    A sample in the increment (t_{s−1}, t_s] is carried with increments s − 1, s, s + 1, so it waits
+    until t_{s+1} has arrived (or the stream ends); retimed samples move by at most half a gyro
+    interval, so one is released once no later sample can be retimed before it."""
+
+    def __init__(self, tq_s: float, calibration: Calibration | None) -> None:
+        self.tq_s = tq_s
+        self.cal = calibration
+        self.span_start: float | None = None
+        self.tail = GyroData(np.zeros(0), np.zeros((0, 3)))
+        self.waiting = _empty_star()
+        self.waiting_idx = np.zeros(0, dtype=np.int64)
+        self.ready = _empty_star()
+        self.ready_idx = np.zeros(0, dtype=np.int64)
+        self.n_star = 0
+        self.n_gyro = 0
+        self.retimed = 0
+
+    def push(self, gyro: GyroData, star: StarData, star_until_s: float) -> tuple[StarData, float]:
+        """The star rows now final (in order) and the time before which every later row falls after."""
+        if self.span_start is None:
+            self.span_start = float(gyro.t[0]) - self.tq_s
+        self._add(star)
+        window = GyroData(np.concatenate([self.tail.t, gyro.t]), np.concatenate([self.tail.dtheta, gyro.dtheta]))
+        at_start = self.n_gyro == len(self.tail)  # the window starts with the record's first sample
+        self.n_gyro += len(gyro)
+        if len(window) >= 2:
+            due = self.waiting.t <= window.t[-2]
+            self._retime(window, due, at_start, float(window.t[-1]))
+            self.tail = GyroData(window.t[-2:], window.dtheta[-2:])
+        else:
+            self.tail = window
+        bound = min(float(self.waiting.t[0]) if len(self.waiting) else np.inf, star_until_s) - self.tq_s
+        return self._release(bound), bound
+
+    def finish(self, last_gyro_t: float) -> StarData:
+        """Every row left (the record's end is known)."""
+        if len(self.waiting) and self.span_start is not None and len(self.tail):
+            at_start = self.n_gyro == len(self.tail)
+            self._retime(self.tail, np.ones(len(self.waiting), dtype=bool), at_start, last_gyro_t, end=True)
+        self.ready = _concat_star(self.ready, self.waiting)
+        self.ready_idx = np.concatenate([self.ready_idx, self.waiting_idx])
+        self.waiting, self.waiting_idx = _empty_star(), np.zeros(0, dtype=np.int64)
+        return self._release(np.inf)
+
+    def _add(self, star: StarData) -> None:
+        self.waiting = _concat_star(self.waiting, star)
+        self.waiting_idx = np.concatenate([self.waiting_idx, np.arange(self.n_star, self.n_star + len(star))])
+        self.n_star += len(star)
+
+    def _retime(self, window: GyroData, due: np.ndarray, at_start: bool, t_end: float, end: bool = False) -> None:
+        if not due.any():
+            return
+        assert self.span_start is not None
+        star = _take(self.waiting, due)
+        nodes = np.concatenate([[self.span_start], window.t]) if at_start else window.t
+        # Before the end of the record, a row still due has t ≤ the window's second-to-last sample.
+        span_end = t_end if end else np.inf
+        target, mask = estimate.retime_targets(nodes, (self.span_start, span_end), star, self.tq_s)
+        if mask.any():
+            cal = self.cal or Calibration()
+            q = _native.retime_star(
+                np.ascontiguousarray(window.t),
+                np.ascontiguousarray(window.dtheta),
+                np.ascontiguousarray(star.t),
+                np.ascontiguousarray(star.q),
+                np.ascontiguousarray(target),
+                np.ascontiguousarray(mask),
+                scale_error=cal.scale_error,
+                misalignment_rad=[float(x) for x in cal.misalignment_rad],
+                bias_rad_s=[0.0, 0.0, 0.0],
+            )
+            star = StarData(np.where(mask, target, star.t), q, star.valid, star.head)
+            self.retimed += int(np.count_nonzero(mask))
+        self.ready = _concat_star(self.ready, star)
+        self.ready_idx = np.concatenate([self.ready_idx, self.waiting_idx[due]])
+        self.waiting, self.waiting_idx = _take(self.waiting, ~due), self.waiting_idx[~due]
+
+    def _release(self, bound: float) -> StarData:
+        order = np.lexsort((self.ready_idx, self.ready.t))
+        self.ready, self.ready_idx = _take(self.ready, order), self.ready_idx[order]
+        n = int(np.searchsorted(self.ready.t, bound, side="left"))
+        out = _take(self.ready, np.arange(n))
+        keep = np.arange(n, len(self.ready))
+        self.ready, self.ready_idx = _take(self.ready, keep), self.ready_idx[keep]
+        return out
+
+
+@dataclass
+class StarTally:
+    """What became of the star samples (MEKF outcomes by name, the SINS's counters)."""
+
+    outcomes: dict[str, int]
+
+    def add(self, codes: np.ndarray) -> None:
+        for code, n in zip(*np.unique(codes, return_counts=True), strict=True):
+            name = baselines._OUTCOMES.get(int(code), "unused")
+            self.outcomes[name] = self.outcomes.get(name, 0) + int(n)
+
+
+class SinsStream:
+    """:func:`astrosins.sins.run_sins` as a stream (``tq_s``, ``to_s`` given: the whole-array call
+    takes them from the data)."""
+
+    method = "sins"
+
+    def __init__(
+        self,
+        config: sins.SinsConfig,
+        *,
+        tq_s: float,
+        to_s: float,
+        noise: SensorNoise,
+        calibration: Calibration | None,
+        initial_quaternion: np.ndarray | None,
+    ) -> None:
+        kw = sins._native_kwargs(config, tq_s, to_s, noise, calibration or Calibration(), initial_quaternion)
+        self.native = _native.sins_stream(**kw)
+        self.tq_s = tq_s
+        self.star_tol_s = 0.25 * tq_s
+        self.rows = 0
+
+    def push(self, gyro: GyroData, star: StarData, star_until_s: float) -> EstimateData:
+        del star_until_s  # the native stream holds the samples ahead of the gyro itself
+        valid = np.ascontiguousarray(star.valid, dtype=np.float64)
+        return self._rows(self.native.push(gyro.t, gyro.dtheta, star.t, star.q, valid))
+
+    def finish(self, last_gyro_t: float) -> Iterator[EstimateData]:
+        del last_gyro_t
+        yield self._rows(self.native.finish())
+
+    def counters(self) -> dict[str, int]:
+        return dict(self.native.counters())
+
+    def _rows(self, out: tuple[np.ndarray, ...]) -> EstimateData:
+        t, q, w, b, _corrected, sig, quality = out
+        self.rows += len(t)
+        return EstimateData(t, q, w, b, method="sins", sigma=np.repeat(sig[:, :1], 3, axis=1), quality=quality)
+
+
+class MekfStream:
+    """:func:`astrosins.estimate.run` of ``mekf``, ``mekf-gated`` or ``smoother`` as a stream: the
+    star rows retimed onto the gyro clock, the gyro rows held back until every star row that goes
+    before them is known."""
+
+    def __init__(
+        self,
+        method: str,
+        config: baselines.MekfConfig,
+        *,
+        tq_s: float,
+        tp_s: float,
+        noise: SensorNoise,
+        calibration: Calibration | None,
+        initial_quaternion: np.ndarray | None = None,
+    ) -> None:
+        config.validate()
+        self.smooth = method == "smoother"
+        name = "smoother" if self.smooth else "mekf"
+        self.method = name if config.max_update_rate_deg_s is None else f"{name}-gated"
+        self.config, self.noise = config, noise
+        cal = calibration or Calibration()
+        self.native = baselines.mekf_stream(config, noise, cal, tq_s, tp_s, initial_quaternion, smooth=self.smooth)
+        self.gaps = GapCheck(tq_s)
+        self.retimer = Retimer(tq_s, calibration)
+        self.held = GyroData(np.zeros(0), np.zeros((0, 3)))
+        self.tally = StarTally({})
+        self.rows = 0
+
+    @property
+    def retimed(self) -> int:
+        return self.retimer.retimed
+
+    def push(self, gyro: GyroData, star: StarData, star_until_s: float) -> EstimateData:
+        self.gaps.check(gyro)
+        ready, bound = self.retimer.push(gyro, star, star_until_s)
+        held = GyroData(np.concatenate([self.held.t, gyro.t]), np.concatenate([self.held.dtheta, gyro.dtheta]))
+        # A gyro row goes in once every star row up to its time (+ the estimators' 1 µs) is known.
+        n = int(np.searchsorted(held.t, bound - 2e-6, side="left"))
+        self.held = GyroData(held.t[n:], held.dtheta[n:])
+        return self._push(GyroData(held.t[:n], held.dtheta[:n]), ready)
+
+    def finish(self, last_gyro_t: float) -> Iterator[EstimateData]:
+        yield self._push(self.held, self.retimer.finish(last_gyro_t))
+        self.held = GyroData(np.zeros(0), np.zeros((0, 3)))
+        out = self.native.finish()
+        self.tally.add(out["outcome"])
+        if not self.smooth:
+            return
+        while True:
+            rows = self._rows(self.native.pop_smoothed(SMOOTHED_ROWS))
+            if len(rows) == 0:
+                return
+            yield rows
+
+    def _push(self, gyro: GyroData, star: StarData) -> EstimateData:
+        r = baselines.star_noise_body(star, self.noise.star_noise_rad, self.config.heads)
+        out = self.native.push(
+            np.ascontiguousarray(gyro.t),
+            np.ascontiguousarray(gyro.dtheta),
+            np.ascontiguousarray(star.t),
+            np.ascontiguousarray(star.q),
+            np.ascontiguousarray(star.valid, dtype=bool),
+            r,
+        )
+        self.tally.add(out["outcome"])
+        return self._rows(out)
+
+    def _rows(self, out: dict[str, Any]) -> EstimateData:
+        self.rows += len(out["t"])
+        return EstimateData(out["t"], out["q"], out["omega"], out["bias"], method=self.method, sigma=out["sigma"])
