@@ -44,6 +44,7 @@ __all__ = [
     "EMBEDDED_SCENARIOS",
     "ScenarioError",
     "default_scenario_text",
+    "repeated_scenario",
     "scenario_text",
     "segment_table",
     "simulate",
@@ -143,9 +144,42 @@ def validate(
         raise _reraise(e) from None
 
 
-# A pass is held in memory (≈ 200 bytes per gyro sample with truth and three heads): beyond this many
-# samples (≈ 35 h at 32 Hz, ≈ 1 GB) the simulation is refused up front instead of exhausting memory.
-MAX_GYRO_SAMPLES = 4_000_000
+# A pass is held in memory (≈ 330 bytes per gyro sample with truth and three heads, written to files):
+# beyond this many samples (≈ 52 h at 64 Hz, ≈ 4 GB) the simulation is refused up front instead of
+# exhausting memory.
+MAX_GYRO_SAMPLES = 12_000_000
+
+
+def repeated_scenario(scenario: ScenarioLike, duration_s: float) -> str:
+    """The scenario's segment plan repeated until the pass lasts ``duration_s`` (a whole number of
+    plans): each copy shifted by the plan's length, its segment names suffixed ``-1``, ``-2``, … The
+    rest of the scenario is kept as it is (outage and outlier times stay in the first copy). A long
+    pass of the same motion, for the memory and speed benchmarks (BENCHMARKS.md)."""
+    text = resolve_scenario(scenario)
+    segs = tomllib.loads(text).get("segment", [])
+    if not segs:
+        raise ScenarioError("the scenario has no [[segment]] to repeat", "segment")
+    span = max(float(g["t1_s"]) for g in segs) - min(float(g["t0_s"]) for g in segs)
+    copies = round(duration_s / span)
+    if copies < 1 or abs(copies * span - duration_s) > 1e-9 * duration_s:
+        raise ScenarioError(f"duration {duration_s:g} s is not a whole number of {span:g} s plans", "segment")
+    lines = text.splitlines(keepends=True)
+    starts = [i for i, ln in enumerate(lines) if ln.strip() == "[[segment]]"]
+    # A segment's table runs to the next table header (its comment lines go with it).
+    ends = [
+        next((j for j in range(i + 1, len(lines)) if lines[j].lstrip().startswith("[")), len(lines)) for i in starts
+    ]
+    block = lines[starts[0] : ends[-1]]
+    out = lines[: starts[0]]
+    for k in range(copies):
+        for ln in block:
+            key = ln.split("=", 1)[0].strip()
+            if k and key in ("t0_s", "t1_s"):
+                ln = f"{key} = {float(ln.split('=', 1)[1].split('#')[0]) + k * span!r}\n"
+            elif k and key == "name" and ln.lstrip().startswith("name"):
+                ln = f"name = {json.dumps(f'{tomllib.loads(ln)[key]}-{k}')}\n"
+            out.append(ln)
+    return "".join(out + lines[ends[-1] :])
 
 
 def _check_size(scenario_toml: str) -> None:
