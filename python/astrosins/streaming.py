@@ -12,6 +12,7 @@ as the whole-array run given that Tq, To and noise (tests/ut_streaming.py).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,9 +25,10 @@ from astrosins.config import EstimatorConfig
 from astrosins.iostream import CHUNK_ROWS, StarOrderError
 from astrosins.telemetry import Calibration, GyroData, StarData
 
-#: Gyro rows whose figures stand for the whole pass (2^19 = 2.3 h at 64 Hz, 4.6 h at 32 Hz,
-#: 44 min at 200 Hz: far more than the noise and the periods need; 17 MB as arrays).
-LEARN_ROWS = 1 << 19
+#: Gyro rows whose figures stand for the whole pass (2^18 = 68 min at 64 Hz, 2.3 h at 32 Hz,
+#: 22 min at 200 Hz: 16 000 star samples at 4 Hz, far more than the noise and the periods need;
+#: 8 MB as arrays, and the star-noise characterisation holds ≈ 100 bytes per gyro row while it runs).
+LEARN_ROWS = 1 << 18
 #: Star rows are read this many Tq beyond a gyro chunk's last time (≥ the SINS's Tq/4 and the
 #: retiming's Tq/2 look-ahead).
 STAR_LOOKAHEAD_TQ = 2.0
@@ -116,7 +118,7 @@ class Prefix:
 
 
 def _read_prefix(gyro_chunks: Iterator[GyroData], feed: StarFeed, learn_rows: int) -> Prefix:
-    chunks: list[GyroData] = []
+    parts: list[GyroData] = []
     n = 0
     whole = False
     while n < learn_rows:
@@ -124,9 +126,13 @@ def _read_prefix(gyro_chunks: Iterator[GyroData], feed: StarFeed, learn_rows: in
         if c is None:
             whole = True
             break
-        chunks.append(c)
+        parts.append(c)
         n += len(c)
-    gyro = GyroData(np.concatenate([c.t for c in chunks]), np.concatenate([c.dtheta for c in chunks]))
+    gyro = GyroData(np.concatenate([c.t for c in parts]), np.concatenate([c.dtheta for c in parts]))
+    # The chunks are fed as views of the one copy of the prefix.
+    bounds = np.cumsum([0] + [len(c) for c in parts])
+    chunks = [GyroData(gyro.t[a:b], gyro.dtheta[a:b]) for a, b in itertools.pairwise(bounds)]
+    del parts
     if feed.path is None:
         return Prefix(chunks, gyro, None, whole)
     # The star rows of the prefix (all of them when the gyro file ended in it, as the whole-array path).

@@ -241,3 +241,18 @@ fn a_star_sample_given_after_its_gyro_time_is_refused() {
     let err = stream.push(&c.t[100..200], &c.d[100..200], &c.stars[late..late + 1], &mut out);
     assert!(matches!(err, Err(smoother::RunError::LateStar { .. })), "{err:?}");
 }
+
+#[test]
+fn rows_stay_on_the_grid_when_tq_is_known_to_a_few_digits() {
+    // Time tags near t = 1e9 s are resolved to 1.2e-7 s, so a Tq taken from their spacing is off by
+    // ~1e-5 relative at 50 Hz; a row rule on times (t − t_start within 1 µs of k·Tp) would lose the
+    // grid after a few rows. Rows fall on every (Tp/Tq)-th sample instead.
+    let c = case(0, 6, 0.0);
+    let cfg = MekfConfig { tq_s: TQ * (1.0 + 1e-5), ..c.cfg };
+    let tp = 16.0 * cfg.tq_s;
+    for f in [smoother::run_mekf, smoother::smooth] {
+        let r = f(&cfg, &c.t, &c.d, &c.stars, None, Some(tp)).expect("run");
+        let expected: Vec<f64> = c.t.iter().copied().skip(15).step_by(16).collect();
+        assert_eq!(r.estimates.t, expected);
+    }
+}

@@ -15,13 +15,30 @@ pub struct Output {
     pub stars: Vec<StarResult>,
 }
 
+/// Which gyro samples are output rows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Grid {
+    /// Every gyro sample.
+    Every,
+    /// Every p-th gyro sample counted from the first (Tp a whole multiple of Tq): the rows stay on
+    /// the grid whatever the last digits of Tq estimated from time tags on a large epoch.
+    Samples(u64),
+    /// The gyro times within [`TP_MATCH_TOL_S`] of `t_start + k·Tp` (Tp not a multiple of Tq).
+    Time(f64),
+}
+
+/// Tp is a whole multiple of Tq when Tp/Tq is this close to an integer.
+const WHOLE_MULTIPLE_TOL: f64 = 1e-6;
+
 /// The forward pass: the core filter, the clock of the first interval, the AS samples not yet
 /// reached, and the transition accumulated since the last instant (smoother).
 #[derive(Clone, Debug)]
 pub struct Forward {
     f: Mekf,
     tq_s: f64,
-    tp_s: Option<f64>,
+    grid: Grid,
+    /// Gyro samples pushed so far.
+    samples: u64,
     /// Start of the first gyro interval, t_0 − Tq (the origin of the output rows).
     t_start: f64,
     started: bool,
@@ -46,10 +63,22 @@ impl Forward {
                 return Err(RunError::NoAttitude);
             }
         }
+        let grid = match tp_s {
+            None => Grid::Every,
+            Some(tp) => {
+                let p = (tp / cfg.tq_s).round();
+                if p >= 1.0 && (tp / cfg.tq_s - p).abs() <= WHOLE_MULTIPLE_TOL {
+                    Grid::Samples(p as u64)
+                } else {
+                    Grid::Time(tp)
+                }
+            }
+        };
         Ok(Self {
             f,
             tq_s: cfg.tq_s,
-            tp_s,
+            grid,
+            samples: 0,
             t_start: f64::INFINITY,
             started: false,
             last_gyro_t: f64::NEG_INFINITY,
@@ -85,12 +114,16 @@ impl Forward {
         Ok(())
     }
 
-    /// A gyro time on the output grid `t_start + k·Tp`.
+    /// The gyro sample at `t`, the `samples`-th, is on the output grid `t_start + k·Tp`.
     fn on_grid(&self, t: f64) -> bool {
-        self.tp_s.is_none_or(|tp| {
-            let x = t - self.t_start;
-            (x - (x / tp).round() * tp).abs() <= TP_MATCH_TOL_S
-        })
+        match self.grid {
+            Grid::Every => true,
+            Grid::Samples(p) => self.samples % p == 0,
+            Grid::Time(tp) => {
+                let x = t - self.t_start;
+                (x - (x / tp).round() * tp).abs() <= TP_MATCH_TOL_S
+            }
+        }
     }
 
     /// Updates with one AS sample carried `dt_carry` forward; true when the filter restarted.
@@ -156,6 +189,7 @@ impl Forward {
         for (&tk, &dk) in t.iter().zip(dtheta_g_rad) {
             let status = self.f.propagate(dk);
             self.last_gyro_t = tk;
+            self.samples += 1;
             let is_row = self.on_grid(tk);
             let has_star = self.pending.front().is_some_and(|s| s.t <= tk + TIME_TOL_S);
             let Some(inst) = instants.as_deref_mut() else {

@@ -11,9 +11,11 @@
 //! `astrosins_core::retime`, so this carry is only the fallback).
 //!
 //! **Output rows** fall on the multiples of Tp counted from the start of the first gyro interval,
-//! `t_0 − Tq + k·Tp` (DESIGN.md §3): a gyro time within [`TP_MATCH_TOL_S`] of one is a row (any
-//! epoch: the count starts at the data, not at t = 0). Rows carry Λ̂, ω̂, b̂, the 1σ and the
-//! covariance; nothing is built for the other gyro samples.
+//! `t_0 − Tq + k·Tp` (DESIGN.md §3; any epoch: the count starts at the data, not at t = 0): every
+//! (Tp/Tq)-th gyro sample when Tp is a whole multiple of Tq (the default: robust to the last digits
+//! of a Tq estimated from time tags on a large epoch), else the gyro times within
+//! [`TP_MATCH_TOL_S`] of one. Rows carry Λ̂, ω̂, b̂, the 1σ and the covariance; nothing is built for
+//! the other gyro samples.
 //!
 //! **Smoother** ([`rts`]): the forward pass stores its state at the *instants* only — the gyro steps
 //! where AS samples were applied and the output rows — not at every gyro sample: the prior (after
