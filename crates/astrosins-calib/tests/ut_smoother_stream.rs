@@ -180,7 +180,7 @@ fn run_chunked(c: &Case, tp: Option<f64>, smooth: bool, cuts: &[usize]) -> (Vec<
         (from, s_from) = (to, s_to);
     }
     stream.finish(&mut out).expect("finish");
-    while stream.pop_smoothed(37, &mut out.rows) > 0 {}
+    while stream.pop_smoothed(37, &mut out.rows).expect("rows") > 0 {}
     (out.rows, out.stars)
 }
 
@@ -254,5 +254,26 @@ fn rows_stay_on_the_grid_when_tq_is_known_to_a_few_digits() {
         let r = f(&cfg, &c.t, &c.d, &c.stars, None, Some(tp)).expect("run");
         let expected: Vec<f64> = c.t.iter().copied().skip(15).step_by(16).collect();
         assert_eq!(r.estimates.t, expected);
+    }
+}
+
+#[test]
+fn instants_kept_in_the_temporary_file_give_the_same_rows() {
+    // One block (4096 instants) in memory: a row at every one of the 5760 gyro samples sends the
+    // first block to the file, read back by the backward pass and by the rows.
+    for variant in [0, 2] {
+        let c = case(variant, 7, 0.0);
+        let mut rows = Vec::new();
+        for blocks in [smoother::store::MEMORY_BLOCKS, 1] {
+            let mut stream = MekfStream::new(&c.cfg, None, None, true).expect("stream").with_memory_blocks(blocks);
+            let mut out = Output::default();
+            stream.push(&c.t, &c.d, &c.stars, &mut out).expect("push");
+            stream.finish(&mut out).expect("finish");
+            assert_eq!(stream.instants_spilled() > 0, blocks == 1, "blocks {blocks}");
+            while stream.pop_smoothed(1000, &mut out.rows).expect("rows") > 0 {}
+            rows.push(out.rows);
+        }
+        assert_eq!(rows[0].len(), c.t.len());
+        assert_eq!(rows[0], rows[1], "variant {variant}");
     }
 }

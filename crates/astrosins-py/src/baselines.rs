@@ -156,7 +156,8 @@ impl MekfStream {
     /// After `finish`, the smoother's next rows (at most `max_rows`; none left: empty arrays).
     fn pop_smoothed<'py>(&mut self, py: Python<'py>, max_rows: usize) -> PyResult<Bound<'py, PyDict>> {
         let mut rows = Vec::with_capacity(max_rows.min(1 << 16));
-        self.stream.pop_smoothed(max_rows, &mut rows);
+        let res = py.detach(|| self.stream.pop_smoothed(max_rows, &mut rows));
+        res.map_err(|e| run_error(&e))?;
         rows_dict(py, &rows, self.with_cov)
     }
 
@@ -166,10 +167,17 @@ impl MekfStream {
         self.core_s
     }
 
-    /// Forward instants the smoother holds (memory: `INSTANT_BYTES` each).
+    /// Forward instants the smoother holds (`INSTANT_BYTES` each: the newest in memory, the older
+    /// ones in its temporary file).
     #[getter]
     fn instants_held(&self) -> usize {
         self.stream.instants_held()
+    }
+
+    /// Forward instants in the smoother's temporary file.
+    #[getter]
+    fn instants_spilled(&self) -> usize {
+        self.stream.instants_spilled()
     }
 }
 

@@ -214,7 +214,7 @@ impl Forward {
             if self.f.is_initialized() {
                 self.initialized_at_gyro = true;
                 let post = if has_star { self.f.state() } else { prior };
-                inst.record(tk, is_row, restart, &prior, &post, &self.phi_a, &self.phi_b);
+                inst.record(tk, is_row, restart, &prior, &post, &self.phi_a, &self.phi_b)?;
                 self.phi_a = mat3::IDENTITY;
                 self.phi_b = [[0.0; 3]; 3];
             }

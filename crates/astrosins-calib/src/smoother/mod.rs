@@ -34,10 +34,13 @@
 //! The reference of the linearisation is the forward trajectory itself (whose error state is reset to
 //! zero after every update), so the forward a-posteriori and a-priori error means are zero and only
 //! the smoothed corrections propagate backwards. Memory: [`rts::INSTANT_BYTES`] per instant (one per
-//! AS sample at Tp = To), nothing per gyro sample.
+//! AS sample at Tp = To), nothing per gyro sample; beyond [`store::MEMORY_BLOCKS`] blocks of
+//! instants the older ones wait in a temporary file ([`store`]), so a pass of any length is smoothed
+//! in bounded memory.
 
 pub mod forward;
 pub mod rts;
+pub mod store;
 
 pub use forward::{Forward, Output};
 pub use rts::Instants;
@@ -158,6 +161,8 @@ pub enum RunError {
     NoAttitude,
     /// [`MekfStream::push`] after [`MekfStream::finish`].
     Finished,
+    /// The smoother's temporary file of instants could not be written or read back.
+    Spill(std::io::ErrorKind),
 }
 
 impl core::fmt::Display for RunError {
@@ -174,6 +179,11 @@ impl core::fmt::Display for RunError {
             RunError::Length => write!(f, "the arrays of a chunk disagree in length"),
             RunError::NoAttitude => write!(f, "no initial attitude: no valid star sample and no initial quaternion"),
             RunError::Finished => write!(f, "the stream has already finished"),
+            RunError::Spill(kind) => write!(
+                f,
+                "the smoother's temporary file of forward states (in {}) failed: {kind}",
+                std::env::temp_dir().display()
+            ),
         }
     }
 }
@@ -184,7 +194,7 @@ impl std::error::Error for RunError {}
 /// samples with the AS samples up to its last gyro time (or earlier ones), then
 /// [`MekfStream::finish`]. The MEKF emits its rows as it goes; the smoother keeps its instants and
 /// gives its rows after `finish` ([`MekfStream::pop_smoothed`]).
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct MekfStream {
     forward: Forward,
     instants: Option<Instants>,
@@ -231,7 +241,7 @@ impl MekfStream {
         self.finished = true;
         self.forward.finish(out)?;
         if let Some(inst) = self.instants.as_mut() {
-            if !inst.smooth() {
+            if !inst.smooth()? {
                 return Err(RunError::NoAttitude);
             }
         }
@@ -239,17 +249,36 @@ impl MekfStream {
     }
 
     /// After `finish`: up to `max` smoothed rows, in time order, appended to `rows` (none left: 0).
-    pub fn pop_smoothed(&mut self, max: usize, rows: &mut Vec<Row>) -> usize {
+    ///
+    /// # Errors
+    /// [`RunError::Spill`] when the temporary file cannot be read back.
+    pub fn pop_smoothed(&mut self, max: usize, rows: &mut Vec<Row>) -> Result<usize, RunError> {
         match self.instants.as_mut() {
             Some(inst) if self.finished => inst.pop_rows(max, rows),
-            _ => 0,
+            _ => Ok(0),
         }
     }
 
-    /// Instants held by the smoother (memory: [`rts::INSTANT_BYTES`] each).
+    /// The smoother keeps at most `blocks` blocks of [`store::BLOCK`] instants in memory (the
+    /// default [`store::MEMORY_BLOCKS`]); older ones go to a temporary file.
+    #[must_use]
+    pub fn with_memory_blocks(mut self, blocks: usize) -> Self {
+        if self.instants.as_ref().is_some_and(Instants::is_empty) {
+            self.instants = Some(Instants::with_memory_blocks(blocks));
+        }
+        self
+    }
+
+    /// Instants held by the smoother (memory: [`rts::INSTANT_BYTES`] each, up to the memory budget).
     #[must_use]
     pub fn instants_held(&self) -> usize {
         self.instants.as_ref().map_or(0, Instants::len)
+    }
+
+    /// Instants the smoother moved to its temporary file.
+    #[must_use]
+    pub fn instants_spilled(&self) -> usize {
+        self.instants.as_ref().map_or(0, Instants::spilled)
     }
 }
 
@@ -267,7 +296,7 @@ fn whole_pass(
     stream.push(t_gyro, dtheta_g_rad, star, &mut out)?;
     stream.finish(&mut out)?;
     let mut rows = std::mem::take(&mut out.rows);
-    while stream.pop_smoothed(usize::MAX, &mut rows) > 0 {}
+    while stream.pop_smoothed(usize::MAX, &mut rows)? > 0 {}
     let mut estimates = Estimates::default();
     rows.iter().for_each(|r| estimates.push(r));
     Ok(MekfRun { estimates, star: out.stars })

@@ -1,14 +1,13 @@
-//! The smoother's store of forward instants and its backward RTS pass (equations in the docs of
-//! [`super`]). An instant holds the prior and posterior state and covariance at one gyro step with
-//! AS updates or an output row, and the transition from the previous instant; after the backward
-//! pass its posterior fields hold the smoothed values.
+//! The smoother's forward instants and its backward RTS pass (equations in the docs of [`super`]).
+//! An instant holds the prior and posterior state and covariance at one gyro step with AS updates
+//! or an output row, and the transition from the previous instant; after the backward pass its
+//! posterior fields hold the smoothed values. The instants live in a [`Store`] (memory, then a
+//! temporary file).
 
-use super::Row;
+use super::store::{Store, BLOCK};
+use super::{Row, RunError};
 use astrosins_core::correct::mekf::MekfState;
-use astrosins_core::math::{error_vector, mat6, vec3, Mat3, Mat6, Quat, Vec3};
-
-/// Instants per storage block (blocks, not one growing vector: no reallocation of the whole store).
-const BLOCK: usize = 4096;
+use astrosins_core::math::{error_vector, mat3, mat6, vec3, Mat3, Mat6, Quat, Vec3};
 
 /// A symmetric 6×6 matrix as its upper triangle, row by row (21 numbers).
 type Sym6 = [f64; 21];
@@ -40,8 +39,8 @@ fn unpack(s: &Sym6) -> Mat6 {
     p
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Instant {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Instant {
     t: f64,
     is_row: bool,
     /// The filter restarted here: the backward pass does not cross it.
@@ -61,34 +60,93 @@ struct Instant {
 /// Memory per instant [bytes].
 pub const INSTANT_BYTES: usize = core::mem::size_of::<Instant>();
 
+fn put(out: &mut [f64], at: &mut usize, xs: &[f64]) {
+    out[*at..*at + xs.len()].copy_from_slice(xs);
+    *at += xs.len();
+}
+
+fn take<const N: usize>(src: &[f64], at: &mut usize) -> [f64; N] {
+    let mut out = [0.0; N];
+    out.copy_from_slice(&src[*at..*at + N]);
+    *at += N;
+    out
+}
+
+fn mat3_flat(m: &Mat3) -> [f64; 9] {
+    [m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2]]
+}
+
+fn mat3_of(f: [f64; 9]) -> Mat3 {
+    [[f[0], f[1], f[2]], [f[3], f[4], f[5]], [f[6], f[7], f[8]]]
+}
+
+impl Instant {
+    /// Numbers of an instant as the temporary file holds it.
+    pub(super) const F64S: usize = 80;
+
+    /// Every field as numbers (the flags as 0/1), exactly.
+    pub(super) fn write_f64s(&self, out: &mut [f64; Self::F64S]) {
+        let mut at = 0;
+        put(out, &mut at, &[self.t, f64::from(u8::from(self.is_row)), f64::from(u8::from(self.restart))]);
+        for xs in [&self.q_prior.0[..], &self.b_prior, &self.p_prior, &self.q_post.0, &self.b_post, &self.p_post] {
+            put(out, &mut at, xs);
+        }
+        put(out, &mut at, &self.omega);
+        put(out, &mut at, &mat3_flat(&self.phi_a));
+        put(out, &mut at, &mat3_flat(&self.phi_b));
+    }
+
+    pub(super) fn from_f64s(src: &[f64; Self::F64S]) -> Instant {
+        let mut at = 0;
+        let [t, row, restart] = take::<3>(src, &mut at);
+        Instant {
+            t,
+            is_row: row != 0.0,
+            restart: restart != 0.0,
+            q_prior: Quat(take(src, &mut at)),
+            b_prior: take(src, &mut at),
+            p_prior: take(src, &mut at),
+            q_post: Quat(take(src, &mut at)),
+            b_post: take(src, &mut at),
+            p_post: take(src, &mut at),
+            omega: take(src, &mut at),
+            phi_a: mat3_of(take(src, &mut at)),
+            phi_b: mat3_of(take(src, &mut at)),
+        }
+    }
+}
+
 /// The instants of a forward pass, in time order.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct Instants {
-    blocks: Vec<Vec<Instant>>,
-    len: usize,
+    store: Store,
     /// After the backward pass: the next instant to read rows from.
     next: usize,
 }
 
 impl Instants {
+    /// A store keeping at most `blocks` blocks of [`BLOCK`] instants in memory.
+    #[must_use]
+    pub fn with_memory_blocks(blocks: usize) -> Self {
+        Self { store: Store::with_memory_blocks(blocks), next: 0 }
+    }
+
     /// Number of instants held.
     #[must_use]
     pub fn len(&self) -> usize {
-        self.len
+        self.store.len()
     }
 
     /// No instant held.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.store.len() == 0
     }
 
-    fn get(&self, k: usize) -> &Instant {
-        &self.blocks[k / BLOCK][k % BLOCK]
-    }
-
-    fn get_mut(&mut self, k: usize) -> &mut Instant {
-        &mut self.blocks[k / BLOCK][k % BLOCK]
+    /// Instants in the temporary file.
+    #[must_use]
+    pub fn spilled(&self) -> usize {
+        self.store.spilled()
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -101,11 +159,8 @@ impl Instants {
         post: &MekfState,
         phi_a: &Mat3,
         phi_b: &Mat3,
-    ) {
-        if self.len % BLOCK == 0 {
-            self.blocks.push(Vec::with_capacity(BLOCK));
-        }
-        let inst = Instant {
+    ) -> Result<(), RunError> {
+        self.store.push(Instant {
             t,
             is_row,
             restart,
@@ -118,28 +173,24 @@ impl Instants {
             omega: post.omega_b_rad_s,
             phi_a: *phi_a,
             phi_b: *phi_b,
-        };
-        if let Some(b) = self.blocks.last_mut() {
-            b.push(inst);
-            self.len += 1;
-        }
+        })
     }
 
     /// The backward pass: every instant's posterior fields become the smoothed values (ω̂ with the
     /// smoothed bias). False when there is no instant.
-    pub(super) fn smooth(&mut self) -> bool {
-        let n = self.len;
+    pub(super) fn smooth(&mut self) -> Result<bool, RunError> {
+        let n = self.store.len();
         if n == 0 {
-            return false;
+            return Ok(false);
         }
-        let last = self.get(n - 1);
-        let (mut qs, mut bs, mut ps) = (last.q_post, last.b_post, unpack(&last.p_post));
+        // `next` holds the forward values of instant k + 1, the loop variables its smoothed ones.
+        let mut next = self.store.get(n - 1)?;
+        let (mut qs, mut bs, mut ps) = (next.q_post, next.b_post, unpack(&next.p_post));
         for k in (0..n - 1).rev() {
-            let (cur, next) = (*self.get(k), *self.get(k + 1));
+            let cur = self.store.get(k)?;
             let p_post = unpack(&cur.p_post);
             let p_prior_next = unpack(&next.p_prior);
-            let phi =
-                mat6::from_blocks(&next.phi_a, &next.phi_b, &[[0.0; 3]; 3], &astrosins_core::math::mat3::IDENTITY);
+            let phi = mat6::from_blocks(&next.phi_a, &next.phi_b, &[[0.0; 3]; 3], &mat3::IDENTITY);
             // C = P⁺_k Φᵀ (P⁻_{k+1})⁻¹; a singular prior (no process noise at all) leaves the forward value.
             let c = match mat6::spd_inverse(&p_prior_next) {
                 Some(inv) if !next.restart => mat6::mul(&mat6::mul(&p_post, &mat6::transpose(&phi)), &inv),
@@ -152,28 +203,34 @@ impl Instants {
             let b_k = vec3::add(cur.b_post, [dx[3], dx[4], dx[5]]);
             let dp = mat6::sub(&ps, &p_prior_next);
             let p_k = mat6::symmetrized(&mat6::add(&p_post, &mat6::mul(&mat6::mul(&c, &dp), &mat6::transpose(&c))));
-            Self::set_smoothed(self.get_mut(k + 1), qs, bs, &ps);
+            self.store.set(k + 1, Self::smoothed(next, qs, bs, &ps))?;
+            if (k + 1) % BLOCK == 0 {
+                self.store.release((k + 1) / BLOCK)?;
+            }
             (qs, bs, ps) = (q_k, b_k, p_k);
+            next = cur;
         }
-        Self::set_smoothed(self.get_mut(0), qs, bs, &ps);
+        self.store.set(0, Self::smoothed(next, qs, bs, &ps))?;
+        self.store.release(0)?;
         self.next = 0;
-        true
+        Ok(true)
     }
 
-    fn set_smoothed(inst: &mut Instant, q: Quat, b: Vec3, p: &Mat6) {
+    fn smoothed(mut inst: Instant, q: Quat, b: Vec3, p: &Mat6) -> Instant {
         // ω̂ = corrected gyro rate + b̂: replace the forward bias by the smoothed one.
         inst.omega = vec3::add(vec3::sub(inst.omega, inst.b_post), b);
         inst.q_post = q;
         inst.b_post = b;
         inst.p_post = pack(p);
+        inst
     }
 
     /// Up to `max` rows (the instants that are output rows), in time order, from where the last
     /// call stopped; returns how many were appended.
-    pub(super) fn pop_rows(&mut self, max: usize, rows: &mut Vec<Row>) -> usize {
+    pub(super) fn pop_rows(&mut self, max: usize, rows: &mut Vec<Row>) -> Result<usize, RunError> {
         let mut added = 0;
-        while added < max && self.next < self.len {
-            let inst = self.get(self.next);
+        while added < max && self.next < self.store.len() {
+            let inst = self.store.get(self.next)?;
             if inst.is_row {
                 rows.push(Row {
                     t: inst.t,
@@ -185,7 +242,10 @@ impl Instants {
                 added += 1;
             }
             self.next += 1;
+            if self.next % BLOCK == 0 {
+                self.store.release(self.next / BLOCK - 1)?;
+            }
         }
-        added
+        Ok(added)
     }
 }
