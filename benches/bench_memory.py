@@ -105,7 +105,7 @@ def table(results: dict[tuple[str, float], Run], rows: dict[float, int], hours: 
         rss = fit(long, [results[(m, h)].rss_mb for h in long]) if len(long) > 1 else (0.0, 0.0, 0.0)
         week_cpu_min = (cpu[0] + cpu[1] * EXTRAPOLATE_H) / 60
         out.append(
-            f"| {m} | {cpu[0]:.2f} + {cpu[1]:.2f}·h | {100 * cpu[2]:.1f} % | {week_cpu_min:.0f} min "
+            f"| {m} | {cpu[0]:.2f} + {cpu[1]:.2f}·h | {100 * cpu[2]:.1f} % | {week_cpu_min:.1f} min "
             f"| {rss[0]:.0f} + {rss[1]:.2f}·h | {rss[0] + rss[1] * EXTRAPOLATE_H:.0f} |"
         )
     return out

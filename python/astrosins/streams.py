@@ -26,7 +26,7 @@ from astrosins.baselines import GYRO_GAP_FACTOR, GyroGapError
 from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
 
 #: Rows popped from the smoother at a time after its backward pass.
-SMOOTHED_ROWS = 1 << 16
+SMOOTHED_ROWS = 1 << 14
 
 
 def _empty_star() -> StarData:
