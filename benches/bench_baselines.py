@@ -45,7 +45,7 @@ def main() -> None:
     t0 = time.perf_counter()
     q_np = numpy_mekf(tel, noise, cal)
     t_np = time.perf_counter() - t0
-    est = bl.run_mekf(tel.gyro, tel.star, noise=noise, calibration=cal)
+    est = bl.run_mekf(tel.gyro, tel.star, noise=noise, calibration=cal, output_period_s=tel.gyro.tq_s)
     diff = float(np.max(np.linalg.norm(att.attitude_error(q_np, est.q), axis=1))) * ARCSEC_PER_RAD
     print(f"paper scenario: {n} gyro samples, {len(tel.star)} AS samples; best of {repeats}")
     print(f"{'run':34s} {'total [ms]':>11s} {'per gyro sample [ns]':>21s}")
