@@ -43,6 +43,9 @@ __all__ = [
 # A quaternion written with 7+ significant digits is unit to ~1e-7; beyond 1e-6 it is not a rotation.
 QUAT_NORM_TOL = 1e-6
 
+# Rows per Parquet row group written: a reader holds one row group at a time (≈ 100 bytes a row).
+PARQUET_ROW_GROUP_ROWS = 1 << 16
+
 # Head indices are small integers (−1 = the combined AS); beyond this a value is not one.
 MAX_HEAD_INDEX = 2**31 - 1
 
@@ -375,7 +378,7 @@ def write_table(
             table = pa.table(arrays, names=list(columns))
             if meta:
                 table = table.replace_schema_metadata({f"astrosins:{k}": v for k, v in meta.items()})
-            pq.write_table(table, tmp)
+            pq.write_table(table, tmp, row_group_size=PARQUET_ROW_GROUP_ROWS)
         else:
             np.savetxt(
                 tmp,
