@@ -39,9 +39,6 @@ CORE_DEFAULTS: dict[str, Any] = dict(_native.mekf_defaults())
 DEFAULT_HEAD_NOISE_ARCSEC = from_si(SensorNoise.paper_default().star_noise_rad, ARCSEC_PER_RAD)
 #: Consecutive gyro rows more than this many Tq apart are a gap (lost increments): refused.
 GYRO_GAP_FACTOR = 1.5
-#: Estimate rows fall on multiples of Tp of the gyro clock: a row is kept when within this of k·Tp.
-TP_MATCH_TOL_S = 1e-6
-
 
 class GyroGapError(ValueError):
     """Consecutive gyro rows more than :data:`GYRO_GAP_FACTOR` Tq apart (lost increments). ``row`` is
@@ -364,7 +361,8 @@ def run_mekf(
     initial_quaternion: F64 | None = None,
 ) -> EstimateData:
     """The MEKF over a whole pass: estimates (method ``"mekf"``, with per-axis attitude 1σ in
-    ``sigma``) at the gyro time tags on multiples of Tp from the first valid AS sample on: Tp =
+    ``sigma``) on ``t_gyro[0] − Tq + k·Tp`` (made in Rust, any epoch) from the first valid AS sample
+    on: Tp =
     ``output_period_s``, else ``config.output_period_s``, else :func:`default_output_period_s` (the
     SINS's Tp, To by default). ``noise`` defaults to :meth:`SensorNoise.paper_default`;
     ``calibration`` (m, Δ) is applied to every increment."""
