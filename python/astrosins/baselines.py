@@ -40,6 +40,7 @@ DEFAULT_HEAD_NOISE_ARCSEC = from_si(SensorNoise.paper_default().star_noise_rad, 
 #: Consecutive gyro rows more than this many Tq apart are a gap (lost increments): refused.
 GYRO_GAP_FACTOR = 1.5
 
+
 class GyroGapError(ValueError):
     """Consecutive gyro rows more than :data:`GYRO_GAP_FACTOR` Tq apart (lost increments). ``row`` is
     1-based like :mod:`astrosins.io` (row 1 = the first data row); the message has no file name, so a
