@@ -82,3 +82,106 @@ def with_node_rate(
         return est
     w = gyro_rate_at(gyro, est.t, calibration, causal=causal, window=window, order=order)
     return replace(est, omega=w + est.bias)
+
+
+class StreamRates:
+    """:func:`with_node_rate` over a stream, bit for bit: the gyro chunks pushed in order with the
+    estimate rows their estimator completed, the rows given back once the increments their window
+    needs are in (causal: at once, once a window's worth of the record is in; centred: h·Tq later),
+    the rest at :meth:`finish`. It holds the last window of increments and the rows waiting.
+
+    The rate at a node uses only the increments of its window (``NodeRate::rate_at``: the window
+    shifted inside the record near its ends), so the window taken from a slice of the record gives
+    the whole record's value when the slice holds the window and, near the record's end, the
+    record's end."""
+
+    def __init__(
+        self,
+        tq_s: float,
+        calibration: Calibration | None = None,
+        *,
+        causal: bool,
+        window: int | None = None,
+        order: int = RATE_ORDER,
+    ) -> None:
+        self.tq_s = float(tq_s)
+        self.cal = calibration
+        self.causal = causal
+        self.window = int(window if window is not None else window_for(self.tq_s, causal))
+        self.order = order
+        self.span = self.window - 1
+        self.ahead = 0 if causal else self.span // 2
+        self.t = np.zeros(0)
+        self.d = np.zeros((0, 3))
+        self.first = 0  # record index of the first increment held
+        self.count = 0  # increments pushed
+        self.t_start: float | None = None  # the record's first node (start of the first increment)
+        self.waiting: list[EstimateData] = []
+
+    def push(self, gyro: GyroData, rows: EstimateData | None = None) -> list[EstimateData]:
+        """Adds the chunk's increments and ``rows`` (times up to its last node); the rows now ready."""
+        if len(gyro):
+            if self.t_start is None:
+                self.t_start = float(gyro.t[0]) - self.tq_s
+            self.t = np.concatenate([self.t, np.asarray(gyro.t, dtype=np.float64)])
+            self.d = np.concatenate([self.d, np.asarray(gyro.dtheta, dtype=np.float64)])
+            self.count += len(gyro)
+        if rows is not None and len(rows):
+            self.waiting.append(rows)
+        return self._release(final=False)
+
+    def finish(self) -> list[EstimateData]:
+        """The rows left (the record ends with the increments pushed)."""
+        return self._release(final=True)
+
+    def _nodes(self, t: F64) -> np.ndarray:
+        assert self.t_start is not None
+        return np.rint((np.asarray(t, dtype=np.float64) - self.t_start) / self.tq_s).astype(np.int64)
+
+    def _release(self, *, final: bool) -> list[EstimateData]:
+        out: list[EstimateData] = []
+        while self.waiting:
+            rows = self.waiting[0]
+            if final:
+                n = len(rows)
+            elif self.count < self.span:  # the record may still be shorter than a window
+                break
+            else:
+                n = int(np.searchsorted(self._nodes(rows.t) + self.ahead, self.count, side="right"))
+            if n == 0:
+                break
+            ready = _take_rows(rows, slice(0, n))
+            out.append(self._rated(ready))
+            if n == len(rows):
+                self.waiting.pop(0)
+            else:
+                self.waiting[0] = _take_rows(rows, slice(n, len(rows)))
+        self._trim()
+        return out
+
+    def _rated(self, rows: EstimateData) -> EstimateData:
+        cal = self.cal or Calibration()
+        w = _native.node_rates(
+            self.t, self.d, np.ascontiguousarray(rows.t, dtype=np.float64), tq_s=self.tq_s, window=self.window,
+            rate_order=int(self.order), causal=self.causal, scale_error=float(cal.scale_error),
+            misalignment_rad=[float(x) for x in cal.misalignment_rad],
+        )  # fmt: skip
+        return replace(rows, omega=np.asarray(w) + rows.bias)
+
+    def _trim(self) -> None:
+        """Keeps the increments a later row or the record's end may need (a window and one more
+        before the next row's node, and the last window)."""
+        if self.t_start is None:
+            return
+        nxt = int(self._nodes(self.waiting[0].t[:1])[0]) if self.waiting else self.count
+        keep_from = max(0, min(nxt - self.span - 1, self.count - self.span - 1))
+        drop = keep_from - self.first
+        if drop > 0:
+            self.t, self.d = self.t[drop:], self.d[drop:]
+            self.first = keep_from
+
+
+def _take_rows(est: EstimateData, rows: slice) -> EstimateData:
+    quality = None if est.quality is None else est.quality[rows]
+    return replace(est, t=est.t[rows], q=est.q[rows], omega=est.omega[rows], bias=est.bias[rows],
+                   sigma=None if est.sigma is None else est.sigma[rows], quality=quality)  # fmt: skip

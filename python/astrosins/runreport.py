@@ -5,7 +5,13 @@ must read. docs/telemetry.md "Reading the run report" explains every field and w
 
 :func:`astrosins.estimate.run` attaches the report to the estimate it returns
 (:attr:`EstimateData.report <astrosins.telemetry.EstimateData.report>`); ``astrosins estimate``
-prints its summary and warnings, ``--report F.json`` writes :meth:`RunReport.to_json`.
+(:func:`astrosins.streaming.estimate_files`) builds the same report from what it counted chunk by
+chunk, prints its summary and warnings, and ``--report F.json`` writes :meth:`RunReport.to_json`.
+The report is built from summaries (:class:`PassCounts`, :class:`Outcome`, :class:`StarTally`),
+never from the whole estimate, so a pass of any length is reported in bounded memory; its two
+data checks (the calibration test, the noise the NIS warning suggests) run on the telemetry given
+to :func:`build` — the whole pass, or the first stretch of a streamed one
+(``rate_residual["checked_span_s"]``).
 """
 
 from __future__ import annotations
@@ -66,8 +72,9 @@ class Outcome:
     bias_sigma_rad_s: float | None
 
 
-def sins_outcome(counters: dict[str, float], est: EstimateData) -> Outcome:
-    """The :class:`Outcome` of a SINS run from its counters (:func:`astrosins.sins.run_sins_with_counters`)."""
+def sins_outcome(counters: dict[str, float], last_bias_rad_s: tuple[float, float, float] | None) -> Outcome:
+    """The :class:`Outcome` of a SINS run from its counters (:func:`astrosins.sins.run_sins_with_counters`)
+    and the bias of its last row (:func:`last_bias`)."""
     c = {k: int(v) for k, v in counters.items() if not k.startswith("nis_") and k != "final_bias_sigma_rad_s"}
     counts = {
         "gyro_used": c["gyro_samples"],
@@ -90,17 +97,46 @@ def sins_outcome(counters: dict[str, float], est: EstimateData) -> Outcome:
         counts,
         (float(counters["nis_used_sum"]), int(counters["nis_used_count"])),
         (float(counters["nis_judged_sum"]), int(counters["nis_judged_count"])),
-        _last_bias(est),
+        last_bias_rad_s,
         None if sigma is None or not math.isfinite(sigma) else float(sigma),
     )
 
 
+@dataclass
+class StarTally:
+    """What became of an MEKF's star samples, added chunk by chunk: the count of each outcome
+    (:data:`astrosins.baselines._OUTCOMES` names) and the NIS sums of the used (``accepted``) and the
+    judged (accepted or ``gated``) samples."""
+
+    outcomes: dict[str, int] = field(default_factory=dict)
+    nis_used: tuple[float, int] = (0.0, 0)
+    nis_judged: tuple[float, int] = (0.0, 0)
+
+    def add(self, nis: np.ndarray, outcome: np.ndarray) -> None:
+        """One chunk: per star sample its NIS and outcome name."""
+        outcome = np.asarray(outcome, dtype=object)
+        for name in set(outcome.tolist()):
+            self.outcomes[name] = self.outcomes.get(name, 0) + int(np.count_nonzero(outcome == name))
+        nis = np.asarray(nis, dtype=np.float64)
+        ok = np.isfinite(nis)
+        used = (outcome == "accepted") & ok
+        judged = (used | (outcome == "gated")) & ok
+        self.nis_used = (self.nis_used[0] + float(np.sum(nis[used])), self.nis_used[1] + int(np.count_nonzero(used)))
+        self.nis_judged = (
+            self.nis_judged[0] + float(np.sum(nis[judged])),
+            self.nis_judged[1] + int(np.count_nonzero(judged)),
+        )
+
+
 def mekf_outcome(
-    nis: np.ndarray, outcome: np.ndarray, sigma_bias: np.ndarray, est: EstimateData, n_gyro: int
+    tally: StarTally,
+    n_gyro: int,
+    last_bias_rad_s: tuple[float, float, float] | None,
+    last_sigma_bias_rad_s: np.ndarray | None,
 ) -> Outcome:
-    """The :class:`Outcome` of an MEKF or smoother run from :class:`astrosins.baselines.MekfResult`'s
-    per-sample NIS and outcomes (the forward filter's) and the bias 1σ of its rows."""
-    n = {k: int(np.count_nonzero(outcome == k)) for k in set(outcome.tolist())}
+    """The :class:`Outcome` of an MEKF or smoother run from its star tally (the forward filter's),
+    the gyro samples fed, the bias of its last row and that row's bias 1σ per axis."""
+    n = tally.outcomes
     counts = {
         "gyro_used": n_gyro,
         "star_accepted": n.get("accepted", 0),
@@ -108,26 +144,41 @@ def mekf_outcome(
         "resets": n.get("initialized", 0) + n.get("restarted", 0),
         "star_bad": n.get("bad_quaternion", 0) + n.get("bad_noise", 0),
     }
-    used = outcome == "accepted"
-    judged = used | (outcome == "gated")
-    ok = np.isfinite(nis)
     sig = None
-    if len(sigma_bias):
-        sig = float(np.sqrt(np.mean(np.asarray(sigma_bias[-1], dtype=np.float64) ** 2)))
-    return Outcome(
-        counts,
-        (float(np.sum(nis[used & ok])), int(np.count_nonzero(used & ok))),
-        (float(np.sum(nis[judged & ok])), int(np.count_nonzero(judged & ok))),
-        _last_bias(est),
-        sig,
-    )
+    if last_sigma_bias_rad_s is not None:
+        sig = float(np.sqrt(np.mean(np.asarray(last_sigma_bias_rad_s, dtype=np.float64) ** 2)))
+    return Outcome(counts, tally.nis_used, tally.nis_judged, last_bias_rad_s, sig)
 
 
-def _last_bias(est: EstimateData) -> tuple[float, float, float] | None:
+def last_bias(est: EstimateData) -> tuple[float, float, float] | None:
+    """The bias of the last row of ``est`` [rad/s] (None without rows)."""
     if len(est) == 0:
         return None
     b = np.asarray(est.bias[-1], dtype=np.float64)
     return (float(b[0]), float(b[1]), float(b[2]))
+
+
+@dataclass
+class PassCounts:
+    """The rows of a whole pass, counted at once (:meth:`of`) or chunk by chunk (:meth:`add_estimate`)."""
+
+    gyro_rows: int = 0
+    star_rows: int = 0
+    star_valid: int = 0
+    estimate_rows: int = 0
+    rows_unvouched: int = 0
+
+    @classmethod
+    def of(cls, gyro: GyroData, star: StarData | None, est: EstimateData) -> PassCounts:
+        c = cls(len(gyro), len(star) if star is not None else 0)
+        c.star_valid = int(np.count_nonzero(star.valid)) if star is not None else 0
+        c.add_estimate(est)
+        return c
+
+    def add_estimate(self, est: EstimateData) -> None:
+        self.estimate_rows += len(est)
+        if est.quality is not None:
+            self.rows_unvouched += int(np.count_nonzero(~np.asarray(est.quality, dtype=bool)))
 
 
 @dataclass(frozen=True)
@@ -268,9 +319,9 @@ def noise_json(noise: SensorNoise, source: str) -> dict[str, Any]:
 
 def build(
     method: str,
+    counts: PassCounts,
     gyro: GyroData,
     star: StarData | None,
-    est: EstimateData,
     outcome: Outcome,
     *,
     noise: SensorNoise,
@@ -279,13 +330,14 @@ def build(
     retimed: int = 0,
     notes: tuple[str, ...] = (),
 ) -> RunReport:
-    """The report of one run: ``outcome`` from :func:`sins_outcome` / :func:`mekf_outcome`, the
-    noise the estimator used and where it came from, ``notes``: warnings made before the run (the
-    guard rails of the learned noise), kept first."""
+    """The report of one run: ``counts`` of the whole pass, ``outcome`` from :func:`sins_outcome` /
+    :func:`mekf_outcome`, the noise the estimator used and where it came from, ``notes``: warnings
+    made before the run (the guard rails of the learned noise), kept first. ``gyro`` and ``star``
+    are the telemetry the data checks run on (the pass, or its first stretch)."""
     cal = calibration or Calibration()
-    valid = int(np.count_nonzero(star.valid)) if star is not None else 0
+    valid = counts.star_valid
     samples = {
-        "gyro_rows": len(gyro),
+        "gyro_rows": counts.gyro_rows,
         "gyro_used": 0,
         "gyro_filled": 0,
         "gyro_dropped": 0,
@@ -294,7 +346,7 @@ def build(
         "gyro_spikes": 0,
         "gyro_saturated": 0,
         "restarts": 0,
-        "star_rows": len(star) if star is not None else 0,
+        "star_rows": counts.star_rows,
         "star_valid": valid,
         "star_accepted": 0,
         "star_rejected": 0,
@@ -304,22 +356,24 @@ def build(
         "star_off_grid": 0,
         "star_dropped": 0,
         "star_retimed": retimed,
-        "estimate_rows": len(est),
-        "rows_unvouched": int(np.count_nonzero(~np.asarray(est.quality, dtype=bool))) if est.quality is not None else 0,
+        "estimate_rows": counts.estimate_rows,
+        "rows_unvouched": counts.rows_unvouched,
     }
     samples.update(outcome.counts)
     accounted = sum(
         samples[k] for k in ("star_accepted", "star_rejected", "resets", "star_bad", "star_off_grid", "star_dropped")
     )
     samples["star_unused"] = max(valid - accounted, 0)
-    nis = nis_check(outcome) if star is not None else None
+    nis = nis_check(outcome) if counts.star_rows else None
     rate = rate_residual_check(gyro, star, cal)
+    if rate is not None:  # the span it looked at: the pass, or the first stretch of a streamed one
+        rate["checked_span_s"] = float(gyro.t[-1] - gyro.t[0] + gyro.tq_s)
     bias = None
     if outcome.bias_rad_s is not None:
         bias = {
             "final_arcsec_s": [x * ARCSEC_PER_RAD for x in outcome.bias_rad_s],
             "sigma_arcsec_s": None if outcome.bias_sigma_rad_s is None else outcome.bias_sigma_rad_s * ARCSEC_PER_RAD,
-            "estimated": star is not None and valid > 0,
+            "estimated": valid > 0,
         }
     report = RunReport(method, samples, noise_json(noise, noise_source), nis, bias, rate)
     lines = [f"warning: {n}" for n in notes] + [f"warning: {w}" for w in _warnings(report, noise, gyro, star, cal)]

@@ -281,9 +281,10 @@ def run_sins_with_counters(
         st, sq, sv = st[order], sq[order], sv[order]
         if noise.star_heads:  # each head's own (anisotropic) noise
             r_rows = np.ascontiguousarray(noise.star_noise_rows(star)[order])
-    te, qe, we, be, _corrected, sig, quality, counters = _native.sins_run(
-        t, d, st, sq, sv, star_r_body=r_rows, **_native_kwargs(cfg, tq, to, noise, cal, q0)
-    )
+    stream = _native.sins_stream(**_native_kwargs(cfg, tq, to, noise, cal, q0))
+    head, tail = stream.push(t, d, st, sq, sv, star_r_body=r_rows), stream.finish()
+    te, qe, we, be, _corrected, sig, quality = (np.concatenate([a, b]) for a, b in zip(head, tail, strict=True))
+    counters = stream.counters()
     if len(te) == 0:
         n_valid = int(np.count_nonzero(sv))
         raise ValueError(
