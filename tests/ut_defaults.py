@@ -46,6 +46,7 @@ SINS_FIELDS: dict[str, tuple[str, float]] = {
     "max_angular_accel_deg_s2": ("max_angular_accel_rad_s2", DEG),
     "gyro_rate_limit_deg_s": ("gyro_rate_limit_rad_s", DEG),
     "star_time_sigma_s": ("star_time_sigma_s", 1.0),
+    "gate_chi2": ("gate_chi2", 1.0),
 }
 # Python-only SINS fields and why: None = taken from the data (checked against the core's values on
 # the paper's clocks below); g1/g2 = the paper's constant gains, which the core has no default for.
@@ -148,8 +149,8 @@ def test_sensor_noise_defaults_are_the_cores_and_the_papers(empty_tables: Path) 
 @pytest.mark.parametrize(
     ("function", "keys"),
     [
-        (_native.sins_run, ("covariance", "gap_update_chi2")),
-        (_native.mekf_run, ("max_update_rate_rad_s", "star_rate_noise_gain_per_deg_s")),
+        (_native.sins_stream, ("covariance", "gap_update_chi2")),
+        (_native.mekf_stream, ("max_update_rate_rad_s", "star_rate_noise_gain_per_deg_s", "tp_s", "smooth")),
     ],
 )
 def test_the_bindings_have_no_defaults_of_their_own(function: Any, keys: tuple[str, ...]) -> None:

@@ -1,7 +1,7 @@
 # Type stubs of the private native module (crates/astrosins-py). Checked by `make stubtest`.
 # Quaternions (N, 4) scalar first, Hamilton product; vectors (N, 3); SI units.
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,12 +37,34 @@ def sim_truth_at(
 # --- sins (crates/astrosins-py/src/sins.rs) ---
 def sins_defaults() -> dict[str, Any]: ...
 def savgol_coeffs(window: int, order: int, deriv: int = 0, pos: int | None = None) -> NDArray[np.float64]: ...
-def sins_run(
-    gyro_t: NDArray[np.float64],
-    gyro_dtheta: NDArray[np.float64],
-    star_t: NDArray[np.float64],
-    star_q: NDArray[np.float64],
-    star_valid: NDArray[np.float64],
+
+_SinsRows = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+]
+
+@final
+class SinsStream:
+    def push(
+        self,
+        gyro_t: NDArray[np.float64],
+        gyro_dtheta: NDArray[np.float64],
+        star_t: NDArray[np.float64],
+        star_q: NDArray[np.float64],
+        star_valid: NDArray[np.float64],
+        star_r_body: NDArray[np.float64] | None = None,
+    ) -> _SinsRows: ...
+    def finish(self) -> _SinsRows: ...
+    def counters(self) -> dict[str, float]: ...
+    @property
+    def unflagged(self) -> tuple[float, float] | None: ...
+
+def sins_stream(
     *,
     tq_s: float,
     to_s: float,
@@ -77,29 +99,39 @@ def sins_run(
     gyro_rate_limit_rad_s: float,
     star_rate_noise_gain_per_deg_s: float,
     star_time_sigma_s: float,
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.bool_],
-    NDArray[np.float64],
-    NDArray[np.bool_],
-    dict[str, int],
-]: ...
+    gate_chi2: float,
+) -> SinsStream: ...
 
 # --- baselines (crates/astrosins-py/src/baselines.rs) ---
 
 CHI2_3DOF_999: float
 
 def mekf_defaults() -> dict[str, Any]: ...
-def mekf_run(
-    t_gyro: NDArray[np.float64],
-    dtheta: NDArray[np.float64],
-    t_star: NDArray[np.float64],
-    q_star: NDArray[np.float64],
-    valid: NDArray[np.bool_],
-    r_star: NDArray[np.float64],
+
+INSTANT_BYTES: int
+
+@final
+class MekfStream:
+    def push(
+        self,
+        t_gyro: NDArray[np.float64],
+        dtheta: NDArray[np.float64],
+        t_star: NDArray[np.float64],
+        q_star: NDArray[np.float64],
+        valid: NDArray[np.bool_],
+        r_star: NDArray[np.float64],
+    ) -> dict[str, Any]: ...
+    def finish(self) -> dict[str, Any]: ...
+    def pop_smoothed(self, max_rows: int) -> dict[str, Any]: ...
+    def counters(self) -> dict[str, int]: ...
+    @property
+    def core_s(self) -> float: ...
+    @property
+    def instants_held(self) -> int: ...
+    @property
+    def instants_spilled(self) -> int: ...
+
+def mekf_stream(
     *,
     tq_s: float,
     arw_rad_rt_s: float,
@@ -119,9 +151,11 @@ def mekf_run(
     star_time_sigma_s: float,
     max_angular_accel_rad_s2: float,
     gyro_rate_limit_rad_s: float,
-    q0: Sequence[float] | None = None,
-    smooth: bool = False,
-) -> dict[str, Any]: ...
+    q0: Sequence[float] | None,
+    tp_s: float | None,
+    smooth: bool,
+    with_cov: bool,
+) -> MekfStream: ...
 def farrenkopf(
     sigma_n_rad: float, sigma_v_rad_rt_s: float, sigma_u_rad_s_rt_s: float, dt_s: float
 ) -> dict[str, Any]: ...
@@ -170,6 +204,26 @@ def retime_star(
     bias_rad_s: Sequence[float],
 ) -> NDArray[np.float64]: ...
 
+# --- rates (the node-rate filter at given gyro nodes)
+def node_rates(
+    t_gyro: NDArray[np.float64],
+    dtheta: NDArray[np.float64],
+    t_rows: NDArray[np.float64],
+    *,
+    tq_s: float,
+    window: int,
+    rate_order: int,
+    causal: bool,
+    scale_error: float,
+    misalignment_rad: Sequence[float],
+) -> NDArray[np.float64]: ...
+
+# --- observer design (the paper's stationary Luenberger gains)
+def luenberger_double_pole_gains(tau_s: float, to_s: float) -> tuple[float, float]: ...
+def luenberger_steady_state_gains(
+    arw_rad_rt_s: float, rrw_rad_s_rt_s: float, star_noise_rad: float, to_s: float
+) -> tuple[float, float]: ...
+
 # --- noise (Allan deviation, star-tracker noise)
 def allan_variance(
     dtheta: NDArray[np.float64],
@@ -213,4 +267,16 @@ def star_time_offset(
     misalignment_rad: Sequence[float],
     tq_s: float,
     star_sigma_rad: float,
+) -> dict[str, Any] | None: ...
+
+# --- rate residuals (crates/astrosins-py/src/residual.rs)
+def star_rate_residuals(
+    t_gyro: NDArray[np.float64],
+    dtheta: NDArray[np.float64],
+    t_star: NDArray[np.float64],
+    q_star: NDArray[np.float64],
+    head: NDArray[np.int64],
+    *,
+    scale_error: float,
+    misalignment_rad: Sequence[float],
 ) -> dict[str, Any] | None: ...

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import _native, sins
+from astrosins import _native, rates, sins
 from astrosins.telemetry import (
     F64,
     Calibration,
@@ -37,8 +37,6 @@ CHI2_3DOF_999: float = float(_native.CHI2_3DOF_999)
 CORE_DEFAULTS: dict[str, Any] = dict(_native.mekf_defaults())
 #: A head's default noise: the combined AS noise of the paper's scenario, on every axis.
 DEFAULT_HEAD_NOISE_ARCSEC = from_si(SensorNoise.paper_default().star_noise_rad, ARCSEC_PER_RAD)
-#: Estimate rows fall on multiples of Tp of the gyro clock: a row is kept when within this of k·Tp.
-TP_MATCH_TOL_S = 1e-6
 
 
 _OUTCOMES = {
@@ -245,24 +243,18 @@ class MekfResult:
 
 def star_noise_body(star: StarData, star_noise_rad: float, heads: dict[int, HeadNoise]) -> F64:
     """(M, 3, 3) body-axes AS noise per star row: the head's ``C_h diag(σ²) C_hᵀ`` for rows of a
-    configured head, the isotropic ``σ_st² I`` otherwise."""
-    m = len(star)
-    r = np.broadcast_to(np.eye(3) * star_noise_rad**2, (m, 3, 3)).copy()
-    for idx, h in heads.items():
-        rows = star.head == idx
-        if rows.any():
-            rh = _native.head_noise_body(
-                np.asarray([h.q_bh], dtype=np.float64), np.asarray([h.noise_arcsec], dtype=np.float64) * RAD_PER_ARCSEC
-            )
-            r[rows] = rh[0]
-    return r
+    configured head, the isotropic ``σ_st² I`` otherwise (:meth:`SensorNoise.star_noise_rows`)."""
+    table = tuple((i, tuple(h.q_bh), tuple(h.noise_arcsec)) for i, h in heads.items())
+    return SensorNoise(0.0, 0.0, star_noise_rad, table).star_noise_rows(star)  # type: ignore[arg-type]
 
 
-def _decimate(t: F64, period_s: float | None) -> np.ndarray:
-    if period_s is None:
-        return np.ones(len(t), dtype=bool)
-    k = np.round(t / period_s)
-    return np.abs(t - k * period_s) <= TP_MATCH_TOL_S
+def star_noise_for(star: StarData, config: MekfConfig, noise: SensorNoise) -> F64:
+    """(M, 3, 3) body-axes AS noise of the MEKF's star rows: the same noise model as the SINS — the
+    heads' own noise from the sensor noise unless the MEKF's configuration names its heads
+    (explicit ``[mekf]`` keys win, :func:`astrosins.estimate.run`)."""
+    if config.heads:
+        return star_noise_body(star, noise.star_noise_rad, config.heads)
+    return noise.star_noise_rows(star)
 
 
 def default_output_period_s(gyro: GyroData, star: StarData | None) -> float:
@@ -272,6 +264,48 @@ def default_output_period_s(gyro: GyroData, star: StarData | None) -> float:
     tp = sins.SinsConfig().tp_s
     tq = float(gyro.tq_s)
     return float(tp) if tp is not None else float(sins.default_tp_s(sins.infer_to_s(star, tq), tq))
+
+
+def mekf_stream(
+    config: MekfConfig,
+    noise: SensorNoise,
+    calibration: Calibration,
+    tq_s: float,
+    tp_s: float | None,
+    initial_quaternion: F64 | None = None,
+    *,
+    smooth: bool = False,
+    with_cov: bool = False,
+) -> _native.MekfStream:
+    """The native MEKF (``smooth``: RTS smoother) stream for this configuration: rows on
+    ``t_gyro[0] − Tq + k·Tp`` (``tp_s`` None: every gyro sample), the covariance with ``with_cov``."""
+    q0 = None if initial_quaternion is None else [float(x) for x in np.asarray(initial_quaternion).ravel()]
+    return _native.mekf_stream(
+        tq_s=tq_s,
+        arw_rad_rt_s=noise.arw_rad_rt_s,
+        rrw_rad_s_rt_s=noise.rrw_rad_s_rt_s,
+        star_noise_rad=noise.star_noise_rad,
+        gate_chi2=config.gate_chi2,
+        initial_attitude_sigma_rad=config.initial_attitude_sigma_arcsec * RAD_PER_ARCSEC,
+        initial_bias_sigma_rad_s=config.initial_bias_sigma_arcsec_s * RAD_PER_ARCSEC,
+        initial_bias_rad_s=[x * RAD_PER_ARCSEC for x in config.initial_bias_arcsec_s],
+        scale_error=calibration.scale_error,
+        misalignment_rad=list(calibration.misalignment_rad),
+        coning_correction=config.coning_correction,
+        integration=config.integration,
+        max_consecutive_rejections=config.max_consecutive_rejections,
+        max_update_rate_rad_s=(
+            math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG
+        ),
+        star_rate_noise_gain_per_deg_s=config.star_rate_noise_gain_per_deg_s or noise.star_rate_noise_gain_per_deg_s,
+        star_time_sigma_s=config.star_time_sigma_s or noise.star_time_sigma_s,
+        max_angular_accel_rad_s2=config.max_angular_accel_deg_s2 * RAD_PER_DEG,
+        gyro_rate_limit_rad_s=config.gyro_rate_limit_deg_s * RAD_PER_DEG,
+        q0=q0,
+        tp_s=tp_s,
+        smooth=smooth,
+        with_cov=with_cov,
+    )
 
 
 def run_mekf_detailed(
@@ -298,55 +332,31 @@ def run_mekf_detailed(
     dtheta = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
     if dtheta.ndim != 2 or dtheta.shape[1] != 3:
         raise ValueError(f"gyro dtheta: expected shape (N, 3), got {dtheta.shape}")
-    r = star_noise_body(star, noise.star_noise_rad, config.heads)
-    q0 = None if initial_quaternion is None else [float(x) for x in np.asarray(initial_quaternion).ravel()]
-    out = _native.mekf_run(
-        np.ascontiguousarray(gyro.t, dtype=np.float64),
-        dtheta,
-        np.ascontiguousarray(star.t, dtype=np.float64),
-        np.ascontiguousarray(star.q, dtype=np.float64),
-        np.ascontiguousarray(star.valid, dtype=bool),
-        r,
-        tq_s=tq,
-        arw_rad_rt_s=noise.arw_rad_rt_s,
-        rrw_rad_s_rt_s=noise.rrw_rad_s_rt_s,
-        star_noise_rad=noise.star_noise_rad,
-        gate_chi2=config.gate_chi2,
-        initial_attitude_sigma_rad=config.initial_attitude_sigma_arcsec * RAD_PER_ARCSEC,
-        initial_bias_sigma_rad_s=config.initial_bias_sigma_arcsec_s * RAD_PER_ARCSEC,
-        initial_bias_rad_s=[x * RAD_PER_ARCSEC for x in config.initial_bias_arcsec_s],
-        scale_error=cal.scale_error,
-        misalignment_rad=list(cal.misalignment_rad),
-        coning_correction=config.coning_correction,
-        integration=config.integration,
-        max_consecutive_rejections=config.max_consecutive_rejections,
-        max_update_rate_rad_s=(
-            math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG
-        ),
-        star_rate_noise_gain_per_deg_s=config.star_rate_noise_gain_per_deg_s,
-        star_time_sigma_s=config.star_time_sigma_s or noise.star_time_sigma_s,
-        max_angular_accel_rad_s2=config.max_angular_accel_deg_s2 * RAD_PER_DEG,
-        gyro_rate_limit_rad_s=config.gyro_rate_limit_deg_s * RAD_PER_DEG,
-        q0=q0,
-        smooth=smooth,
-    )
+    r = star_noise_for(star, config, noise)
     period = output_period_s if output_period_s is not None else config.output_period_s
-    keep = _decimate(out["t"], period if period is not None else default_output_period_s(gyro, star))
+    tp = period if period is not None else default_output_period_s(gyro, star)
+    stream = mekf_stream(config, noise, cal, tq, tp, initial_quaternion, smooth=smooth, with_cov=True)
+    star_arrays = (star.t, star.q, np.ascontiguousarray(star.valid, dtype=bool), r)
+    head = stream.push(gyro.t, dtheta, *star_arrays)
+    tail = stream.finish()
+    rows = stream.pop_smoothed(max(len(gyro), 1)) if smooth else head
     name = "smoother" if smooth else "mekf"
     est = EstimateData(
-        out["t"][keep],
-        out["q"][keep],
-        out["omega"][keep],
-        out["bias"][keep],
+        rows["t"],
+        rows["q"],
+        rows["omega"],
+        rows["bias"],
         method=name if config.max_update_rate_deg_s is None else f"{name}-gated",
-        sigma=out["sigma"][keep],
-        quality=np.asarray(out["quality"], dtype=bool)[keep],
+        sigma=rows["sigma"],
+        quality=np.asarray(rows["quality"], dtype=bool),
     )
-    outcome = np.array([_OUTCOMES.get(int(c), "unused") for c in out["outcome"]], dtype=object)
-    counters = {str(k): int(v) for k, v in dict(out["counters"]).items()}
-    return MekfResult(
-        est, out["nis"], outcome, out["cov"][keep], out["sigma_bias"][keep], float(out["core_s"]), counters
-    )
+    # Rows' ω̂: the shared rate filter (astrosins.rates), causal for the filter, centred for the
+    # smoother — not the core's interval mean extrapolated half a step (noisier than the raw gyro).
+    est = rates.with_node_rate(est, gyro, cal, causal=not smooth)
+    nis, codes = (np.concatenate([head[k], tail[k]]) for k in ("nis", "outcome"))
+    outcome = np.array([_OUTCOMES.get(int(c), "unused") for c in codes], dtype=object)
+    counters = {str(k): int(v) for k, v in dict(stream.counters()).items()}
+    return MekfResult(est, nis, outcome, rows["cov"], rows["sigma_bias"], float(stream.core_s), counters)
 
 
 def run_mekf(
@@ -360,7 +370,8 @@ def run_mekf(
     initial_quaternion: F64 | None = None,
 ) -> EstimateData:
     """The MEKF over a whole pass: estimates (method ``"mekf"``, with per-axis attitude 1σ in
-    ``sigma``) at the gyro time tags on multiples of Tp from the first valid AS sample on: Tp =
+    ``sigma``) on ``t_gyro[0] − Tq + k·Tp`` (made in Rust, any epoch) from the first valid AS sample
+    on: Tp =
     ``output_period_s``, else ``config.output_period_s``, else :func:`default_output_period_s` (the
     SINS's Tp, To by default). ``noise`` defaults to :meth:`SensorNoise.paper_default`;
     ``calibration`` (m, Δ) is applied to every increment."""

@@ -33,6 +33,8 @@ app = typer.Typer(
 console = Console(stderr=True)
 
 EXIT_BAD_INPUT = 2
+#: ``estimate --strict``: the run report has a warning (the outputs are written).
+EXIT_WARNING = 3
 
 
 @contextlib.contextmanager
@@ -93,7 +95,7 @@ def demo(
         bar.update(task, completed=demo_mod.STEPS, description="done")
     out_console = _wide_console()
     for title, rows, key in (
-        ("The paper's §9 scenario: errors against truth", demo_mod.summary_rows(result), "estimator"),
+        (f"The paper's §9 scenario, seed {result.tel.meta.seed}: errors", demo_mod.summary_rows(result), "estimator"),
         ("Offline calibration (paper §8)", demo_mod.calibration_rows(result), "quantity"),
     ):
         out_console.print(_transposed_table(title, rows, key))
@@ -173,7 +175,7 @@ def estimate(
         typer.Option(help="Star-tracker telemetry (t, q0..q3, optional valid, head). Without it: pure inertial."),
     ] = None,
     method: Annotated[
-        str, typer.Option(help=f"{', '.join(METHODS)}: sins is the paper's method; the others need --star.")
+        str, typer.Option(help=f"{', '.join(METHODS)}; sins-paper = the paper's scheme; only sins* run without --star.")
     ] = "sins",
     config: Annotated[
         Path | None,
@@ -192,51 +194,53 @@ def estimate(
     calibration: Annotated[
         Path | None, typer.Option(help="Calibration JSON (from astrosins calibrate) applied to the gyro.")
     ] = None,
+    report: Annotated[
+        Path | None, typer.Option(help="Run report JSON to write (counts, noise used, NIS, warnings).")
+    ] = None,
+    strict: Annotated[bool, typer.Option("--strict", help="Exit 3 when the run report has any warning.")] = False,
 ) -> None:
-    """Estimate attitude, rate and bias from telemetry."""
-    from astrosins import config as cfg
+    """Estimate attitude, rate and bias from telemetry; prints the run report (docs/telemetry.md)."""
     from astrosins import estimate as est_mod
-    from astrosins import io
+    from astrosins import io, streaming
 
     with _user_errors("estimate"):
         if method not in est_mod.METHODS:
             raise ValueError(f"unknown method {method!r} (choose from {', '.join(est_mod.METHODS)})")
         io.check_output_file(out, inputs=(gyro, star, config, calibration))
+        if report is not None:
+            io.check_output_file(report, inputs=(gyro, star, config, calibration))
+            if report.resolve() == out.resolve():
+                raise ValueError(f"--report {report}: is also the --out estimate file; give another name")
         if star is None and initial_quaternion is None:
             raise ValueError("without --star, pure inertial propagation needs --initial-quaternion q0,q1,q2,q3")
-        g = io.read_gyro(gyro)
-        s = None
-        if star is not None:
-            s = io.read_star(star)
-            io.check_same_clock(g, s, gyro, star)
         q0 = est_mod.parse_quaternion(initial_quaternion) if initial_quaternion else None
-        conf = cfg.load_config(config)
-        if config is None:
-            from astrosins import characterize as ch_mod
-
-            learned = ch_mod.characterize(g, s)
-            conf = cfg.EstimatorConfig(noise=learned.noise)
-            noise_lines = [f"warning: {w}" for w in learned.warnings] + [ch_mod.summary_line(learned)]
-        else:
-            noise_lines = [f"noise: from {config}"]
         cal = None
         if calibration is not None:
             from astrosins.calibrate import read_calibration_json
 
             cal = read_calibration_json(calibration)
-        info: dict[str, object] = {}
-        result = est_mod.run(method, g, s, config=conf, calibration=cal, initial_quaternion=q0, info=info)
-        epoch = _telemetry_epoch(gyro)
-        if epoch:  # absolute time of t = 0 (meta.json of astrosins simulate), carried into the file's header
-            from dataclasses import replace
-
-            result = replace(result, epoch=epoch)
-        io.write_estimate(out, result)
-    for line in noise_lines:
+        # Files of any length in bounded memory: read in chunks, rows written as they come (atomically).
+        result = streaming.estimate_files(
+            method, gyro, star, out, config_path=config, calibration=cal, initial_quaternion=q0,
+            epoch=_telemetry_epoch(gyro),
+        )  # fmt: skip
+        run_report = result.report
+        assert run_report is not None
+        if report is not None:
+            run_report.write_json(report)
+    # Plain stderr lines (no markup, no wrapping): a user greps them, the warnings first.
+    for line in run_report.warnings:
         typer.echo(line, err=True)
-    if info.get("retimed"):
-        console.print(f"{star}: {info['retimed']} star samples retimed onto the gyro clock")
-    console.print(f"wrote {out}: {len(result)} estimates ({method})")
+    for line in result.noise_lines:
+        typer.echo(line, err=True)
+    for line in run_report.summary_lines():
+        typer.echo(line, err=True)
+    if result.retimed:
+        console.print(f"{star}: {result.retimed} star samples retimed onto the gyro clock")
+    console.print(f"wrote {out}: {result.rows} estimates ({method})" + (f" and {report}" if report else ""))
+    if strict and run_report.warnings:
+        typer.echo(f"astrosins estimate: --strict: {len(run_report.warnings)} warning(s)", err=True)
+        raise typer.Exit(EXIT_WARNING)
 
 
 def _telemetry_epoch(gyro: Path) -> str:

@@ -19,21 +19,47 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from astrosins import _native
+from astrosins import _native, rates
 from astrosins import _toml as tomllib
-from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
+from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData, mean_period
 from astrosins.units import ARCSEC_PER_RAD, DEG_PER_RAD, RAD_PER_ARCSEC, RAD_PER_DEG, from_si
 from astrosins.validate import checked_inputs
 
 #: ``SinsConfig::default()`` of the Rust core (SI units, Rust field names): the one source of the
 #: defaults of :class:`SinsConfig`, hence of the TOML ``[sins]`` table (tests/ut_defaults.py).
 CORE_DEFAULTS: dict[str, Any] = dict(_native.sins_defaults())
-#: The paper's stationary observer gains, used with ``gains = "constant"`` (Python only: the core's
-#: gain schedule has no default constant pair).
-PAPER_G1 = 0.1
-PAPER_G2_PER_S = 0.004
+#: Two periods whose ratio is within this (relative) of a whole number are that multiple: periods
+#: measured from float64 tags on a large epoch carry ≈ 1e-9 of rounding (2.4e-7 s over 240 s at Unix
+#: time), a real star-tracker period that is not whole gyro periods is off by far more (≥ 1 µs of 0.25 s).
+CLOCK_RATIO_TOL = 1e-6
 #: The AS period without star data: the core's To.
 DEFAULT_TO_S: float = float(CORE_DEFAULTS["to_s"])
+#: Time constant [s] of the double pole of the paper's stationary observer (``sins-paper``,
+#: :func:`paper_config`). The paper gives no gains, only the requirement "bias restored by 60 s": a
+#: critically damped loop restores a bias step to 5 % in 4.74 τ without noise, and its stationary
+#: bias noise falls as 1/√τ (σ_b ≈ σ_v/(2√τ) per axis). τ = 10 s is the slowest round value whose
+#: noise-free transient at 60 s (1.7 % of |b|) is at the level of that noise (1.5 % of |b| on the
+#: paper's scenario); the sweep of τ is measured in docs/accuracy-paper.md (scripts/accuracy_paper.py).
+PAPER_OBSERVER_TAU_S = 10.0
+#: The paper's stationary observer gains at the default To, used with ``gains = "constant"`` when
+#: ``g1``/``g2_per_s`` are not given (Python only: the core's gain schedule has no default constant
+#: pair; ``sins-paper`` recomputes them for the To of the data, :func:`paper_config`).
+PAPER_G1, PAPER_G2_PER_S = (float(g) for g in _native.luenberger_double_pole_gains(PAPER_OBSERVER_TAU_S, DEFAULT_TO_S))
+#: What ``sins-paper`` fixes (the paper's scheme, §4–7): the SG-filtered increments integrated through
+#: the pasted cubic per To (Dormand–Prince 5(4) of the MRP kinematics), constant gains (their covariance
+#: is the per-axis Joseph recursion), no attitude reset after gaps, no outlier gate, no spike screen.
+#: The 0.5 °/s correction threshold and the bias forecast are the paper's and stay as configured.
+PAPER_SCHEME: dict[str, Any] = {
+    "integration": "pasted_cubic",
+    "sg_in_integration": True,
+    "gains": "constant",
+    "covariance": "per_axis",
+    "gap_reset_s": 1e9,
+    "gate_sigma": 0.0,
+    "gate_chi2": 0.0,
+    "max_angular_accel_deg_s2": 0.0,
+    "mode": "smoothed",
+}
 
 
 @dataclass(frozen=True)
@@ -83,6 +109,7 @@ class SinsConfig:
     max_angular_accel_deg_s2: float = from_si(CORE_DEFAULTS["max_angular_accel_rad_s2"], DEG_PER_RAD)
     gyro_rate_limit_deg_s: float = from_si(CORE_DEFAULTS["gyro_rate_limit_rad_s"], DEG_PER_RAD)
     star_time_sigma_s: float = CORE_DEFAULTS["star_time_sigma_s"]
+    gate_chi2: float = CORE_DEFAULTS["gate_chi2"]
 
     @staticmethod
     def from_toml(source: str | Path | Mapping[str, Any]) -> SinsConfig:
@@ -127,11 +154,11 @@ def _check_type(key: str, value: Any, default: Any) -> None:
         raise ValueError(f"[sins] {key} = {value!r} must be {want}")
 
 
-def default_sg_window(tq_s: float) -> int:
-    """The odd SG window spanning about 0.5 s (at most 33 samples, at least 5)."""
-    n = round(0.5 / tq_s)
-    w = n + 1 if n % 2 == 0 else n
-    return max(5, min(33, w))
+def default_sg_window(tq_s: float, mode: str = "smoothed") -> int:
+    """The odd SG window spanning about 0.5 s (at most 33 samples, at least 5); in real-time mode the
+    causal rate's ≈ 0.75 s (an end-point derivative needs the longer window to stay at the raw gyro's
+    noise; :func:`astrosins.rates.window_for`)."""
+    return rates.window_for(tq_s, causal=mode == "realtime")
 
 
 def infer_to_s(star: StarData | None, tq_s: float, integration: str = "strapdown") -> float:
@@ -142,15 +169,41 @@ def infer_to_s(star: StarData | None, tq_s: float, integration: str = "strapdown
     t = np.asarray(star.t, dtype=np.float64)[np.asarray(star.valid, dtype=bool)]
     if len(t) < 2:
         return DEFAULT_TO_S
-    spacing = float(np.median(np.diff(np.sort(t))))
-    if integration == "pasted_cubic":
-        return max(1, round(spacing / tq_s)) * tq_s
+    spacing = mean_period(np.sort(t))
+    ratio = spacing / tq_s
+    if integration == "pasted_cubic" or abs(ratio - round(ratio)) <= CLOCK_RATIO_TOL * ratio:
+        # Whole gyro periods on one clock are exactly that (the float64 steps of the tags aside).
+        return max(1, round(ratio)) * tq_s
     return spacing
 
 
 def default_tp_s(to_s: float, tq_s: float) -> float:
     """The output period: the largest multiple of Tq not above To (at least 2·Tq)."""
-    return max(2, math.floor(to_s / tq_s + 1e-9)) * tq_s
+    return max(2, math.floor(to_s / tq_s * (1.0 + CLOCK_RATIO_TOL))) * tq_s
+
+
+def paper_gains(to_s: float, tau_s: float = PAPER_OBSERVER_TAU_S) -> tuple[float, float]:
+    """(g1, g2 [1/s]) of the paper's stationary observer: a critically damped double pole of time
+    constant ``tau_s`` at the correction period To (``luenberger::double_pole_gains``)."""
+    g1, g2 = _native.luenberger_double_pole_gains(float(tau_s), float(to_s))
+    return float(g1), float(g2)
+
+
+def paper_config(
+    gyro: GyroData,
+    star: StarData | None,
+    base: SinsConfig | None = None,
+    *,
+    tau_s: float = PAPER_OBSERVER_TAU_S,
+) -> SinsConfig:
+    """The paper's scheme as written (``--method sins-paper``): :data:`PAPER_SCHEME` over ``base``
+    (the ``[sins]`` table: clocks, SG window, threshold, forecast), with the stationary gains of
+    :func:`paper_gains` for the To of the data (inferred as :func:`run_sins` does)."""
+    cfg = base or SinsConfig()
+    tq = cfg.tq_s if cfg.tq_s is not None else gyro.tq_s
+    to = cfg.to_s if cfg.to_s is not None else infer_to_s(star, tq, "pasted_cubic")
+    g1, g2 = paper_gains(to, tau_s)
+    return dataclasses.replace(cfg, **PAPER_SCHEME, g1=g1, g2_per_s=g2)
 
 
 def _native_kwargs(
@@ -160,7 +213,7 @@ def _native_kwargs(
         "tq_s": tq_s,
         "to_s": to_s,
         "tp_s": default_tp_s(to_s, tq_s) if cfg.tp_s is None else cfg.tp_s,
-        "sg_window": int(cfg.sg_window) if cfg.sg_window is not None else default_sg_window(tq_s),
+        "sg_window": int(cfg.sg_window) if cfg.sg_window is not None else default_sg_window(tq_s, cfg.mode),
         "sg_order": int(cfg.sg_order),
         "sg_in_integration": bool(cfg.sg_in_integration),
         "dp5_substeps": int(cfg.dp5_substeps),
@@ -191,6 +244,7 @@ def _native_kwargs(
         "star_rate_noise_gain_per_deg_s": float(noise.star_rate_noise_gain_per_deg_s),
         # [sins] wins when it sets one; else the sensor's (learned by astrosins characterize).
         "star_time_sigma_s": cfg.star_time_sigma_s or float(noise.star_time_sigma_s),
+        "gate_chi2": cfg.gate_chi2,
     }
 
 
@@ -202,8 +256,11 @@ def run_sins_with_counters(
     noise: SensorNoise | None = None,
     calibration: Calibration | None = None,
     initial_quaternion: ArrayLike | None = None,
-) -> tuple[EstimateData, dict[str, int]]:
-    """As :func:`run_sins`, also returning the estimator's event counters (bad samples, resets, …)."""
+) -> tuple[EstimateData, dict[str, float]]:
+    """As :func:`run_sins`, also returning the estimator's event counters (bad samples, resets, …;
+    integers), the NIS sums of the AS samples it judged and used (``nis_judged_sum``,
+    ``nis_judged_count``, ``nis_used_sum``, ``nis_used_count``: ``astrosins_core::sins::NisStats``)
+    and the bias 1σ per axis of the last estimate (``final_bias_sigma_rad_s``)."""
     gyro, star, q0 = checked_inputs(gyro, star, initial_quaternion)
     cfg = config or SinsConfig()
     noise = noise or SensorNoise.paper_default()
@@ -216,6 +273,7 @@ def run_sins_with_counters(
     d = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
     tq = cfg.tq_s if cfg.tq_s is not None else gyro.tq_s
     to = cfg.to_s if cfg.to_s is not None else infer_to_s(star, tq, cfg.integration)
+    r_rows = None
     if star is None:
         st, sq, sv = np.zeros(0), np.zeros((0, 4)), np.zeros(0)
     else:
@@ -224,9 +282,12 @@ def run_sins_with_counters(
         sv = np.ascontiguousarray(star.valid, dtype=np.float64)
         order = np.argsort(st, kind="stable")
         st, sq, sv = st[order], sq[order], sv[order]
-    te, qe, we, be, _corrected, sig, quality, counters = _native.sins_run(
-        t, d, st, sq, sv, **_native_kwargs(cfg, tq, to, noise, cal, q0)
-    )
+        if noise.star_heads:  # each head's own (anisotropic) noise
+            r_rows = np.ascontiguousarray(noise.star_noise_rows(star)[order])
+    stream = _native.sins_stream(**_native_kwargs(cfg, tq, to, noise, cal, q0))
+    head, tail = stream.push(t, d, st, sq, sv, star_r_body=r_rows), stream.finish()
+    te, qe, we, be, _corrected, sig, quality = (np.concatenate([a, b]) for a, b in zip(head, tail, strict=True))
+    counters = stream.counters()
     if len(te) == 0:
         n_valid = int(np.count_nonzero(sv))
         raise ValueError(
@@ -236,6 +297,7 @@ def run_sins_with_counters(
     est = EstimateData(
         t=te, q=qe, omega=we, bias=be, method="sins", sigma=np.repeat(sig[:, :1], 3, axis=1), quality=quality
     )
+    counters["final_bias_sigma_rad_s"] = float(sig[-1, 1])
     return est, counters
 
 

@@ -10,7 +10,9 @@
 //! is replaced by the straight line through the previous accepted increments of the window, one step
 //! on (least squares per axis: the motion of its neighbours, causal), and counted; the window keeps the
 //! replacement, so a burst of up to half the window is caught too. (The median itself lags by half the
-//! window: ω̇·3Tq² = 10″ at 1 °/s² and 32 Hz, where the line's error is of order ω̈·Tq³.)
+//! window: ω̇·3Tq² = 10″ at 1 °/s² and 32 Hz, where the line's error is of order ω̈·Tq³.) An increment
+//! within the physical bound of the previous accepted one is never a spike (the fast path: no median
+//! is formed).
 //!
 //! **Saturation** (a rate beyond the gyro's range): the gyro outputs its limit, so the increments of
 //! that axis are flat-topped. Detected when an increment reaches the configured rate limit (×0.999), or
@@ -146,6 +148,13 @@ impl Screen {
             return false;
         }
         let physical = c.max_angular_accel_rad_s2 * c.tq_s * c.tq_s + NOISE_K * c.increment_sigma_rad;
+        // Fast path: an increment within the physical bound of the previous accepted one is no spike
+        // (and a real step of the rate that far from the window's median is not flagged either).
+        if let Some(prev) = self.recent.get(self.recent.len() - 1) {
+            if x.iter().zip(prev.iter()).all(|(a, b)| (a - b).abs() <= physical) {
+                return false;
+            }
+        }
         let mut spike = false;
         for axis in 0..3 {
             let mut v = [0.0; SPIKE_WINDOW];

@@ -7,8 +7,9 @@
 //! `b̂ += g2 δ` (g2 > 0) removes the bias error.
 //!
 //! Gains. A constant (g1, g2) pair — the paper's stationary observer — cannot restore the bias fast
-//! and follow it precisely (DESIGN.md §7). [`GainSchedule::Kalman`] takes the gains from the per-axis
-//! 2-state (attitude error θ, bias error β) Kalman covariance recursion
+//! and follow it precisely (DESIGN.md §7). [`GainSchedule::Kalman`] takes the gains from a Kalman
+//! covariance recursion — the coupled 6-state one (the SINS default, [`CovarianceModel::Coupled`]), or the
+//! per-axis 2-state (attitude error θ, bias error β) one
 //! (Farrenkopf 1978, J. Guid. Control 1(4); Markley & Crassidis, *Fundamentals of Spacecraft Attitude
 //! Determination and Control*, §6.4):
 //! θ_{k+1} = θ_k + To β_k + w_θ, β_{k+1} = β_k + w_β, measurement δ = θ + v, with
@@ -75,9 +76,11 @@ impl NoiseModel {
 /// How the observer gains are chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum GainSchedule {
-    /// Gains of the per-axis 2-state Kalman recursion (time-varying, steady state = Kalman gains).
+    /// Gains of the Kalman recursion of the observer's [`CovarianceModel`] (time-varying; the SINS
+    /// default is the coupled 6-state covariance, the per-axis 2-state one on request).
     Kalman,
-    /// The paper's stationary observer: attitude gain g1 (dimensionless) and bias gain g2 [1/s].
+    /// The paper's stationary observer: attitude gain g1 (dimensionless) and bias gain g2 [1/s]
+    /// (`sins-paper` places a double pole, [`double_pole_gains`]).
     Constant {
         /// Attitude gain g1 (0 < g1 ≤ 1).
         g1: f64,
@@ -113,6 +116,21 @@ pub fn steady_state(noise: &NoiseModel, to_s: f64, max_iter: usize, rel_tol: f64
     (g, obs.covariance())
 }
 
+/// The paper's stationary observer (§7) by pole placement — what makes it a Luenberger observer; the
+/// paper gives no gains. Per axis, with the correction at t_k (`θ ← θ − g1 δ`, `β ← β − g2 δ`) and
+/// the attitude error then integrating the bias error over To (`θ_{k+1} = θ⁺ + To β⁺`), the error
+/// dynamics have the characteristic polynomial z² − (2 − g1 − To g2) z + (1 − g1). A double pole at
+/// z = p = e^{−To/τ} (critically damped, time constant τ) gives
+/// `g1 = 1 − p²`, `g2 = (1 − p)²/To` [1/s]. Returns (g1, g2); None unless τ > 0 and To > 0, finite.
+#[must_use]
+pub fn double_pole_gains(tau_s: f64, to_s: f64) -> Option<(f64, f64)> {
+    if !(tau_s.is_finite() && tau_s > 0.0 && to_s.is_finite() && to_s > 0.0) {
+        return None;
+    }
+    let p = libm::exp(-to_s / tau_s);
+    Some((1.0 - p * p, (1.0 - p) * (1.0 - p) / to_s))
+}
+
 /// The outcome of one correction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Correction {
@@ -136,6 +154,8 @@ pub struct Luenberger {
     model: CovarianceModel,
     to_s: f64,
     gate_sigma: f64,
+    /// χ²(3) gate on the NIS of every correction (≤ 0: none).
+    gate_chi2: f64,
     /// AS noise covariance σ_st² I.
     r: Mat3,
     p: ErrorState,
@@ -163,6 +183,7 @@ impl Luenberger {
             model: CovarianceModel::PerAxis,
             to_s,
             gate_sigma,
+            gate_chi2: 0.0,
             r: mat3::scale(&mat3::IDENTITY, s2),
             p: ErrorState::new(attitude_sigma_rad * attitude_sigma_rad, bias_sigma_rad_s * bias_sigma_rad_s),
             bias_rad_s: bias0_rad_s,
@@ -175,6 +196,16 @@ impl Luenberger {
     #[must_use]
     pub fn with_model(mut self, model: CovarianceModel) -> Self {
         self.model = if self.schedule == GainSchedule::Kalman { model } else { CovarianceModel::PerAxis };
+        self
+    }
+
+    /// The same observer with a χ²(3) gate on the normalised innovation squared of every correction
+    /// besides the per-axis σ gate (≤ 0 or non-finite: none). The MEKF's gate: with the 99.9 %
+    /// quantile a consistent sample is rejected with probability 0.1 %, and a sample whose three
+    /// components are each just under the σ gate (NIS ≈ 3·gate²) is not taken.
+    #[must_use]
+    pub fn with_chi2_gate(mut self, chi2: f64) -> Self {
+        self.gate_chi2 = if chi2.is_finite() && chi2 > 0.0 { chi2 } else { 0.0 };
         self
     }
 
@@ -319,6 +350,7 @@ impl Luenberger {
     #[must_use]
     pub fn passes_gate_with(&self, delta_rad: Vec3, r: &Mat3) -> bool {
         self.p.within_sigma(delta_rad, r, self.gate_sigma)
+            && (self.gate_chi2 <= 0.0 || self.nis_with(delta_rad, r) <= self.gate_chi2)
     }
 
     /// The correction with error vector δ [rad] (paper §7: Λ̂ ← Λ̂ ∘ exp(K1δ), b̂ ← b̂ + K2δ), or a

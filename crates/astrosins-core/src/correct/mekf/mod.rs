@@ -93,7 +93,7 @@
 
 use crate::calibration::IncrementCorrector;
 use crate::correct::error_state::{ErrorState, ProcessNoise, Transition};
-use crate::integrate::strapdown::Algorithm;
+use crate::integrate::strapdown::{self, Algorithm};
 use crate::math::{error_vector, mat3, vec3, Mat3, Mat6, Quat, Vec3};
 use crate::ring::Ring;
 use crate::screen::Screen;
@@ -242,12 +242,28 @@ impl Mekf {
         !self.reacquire_pending && !self.gross_pending
     }
 
+    /// False after a gyro saturation or gap until the attitude is re-acquired from the AS: the part
+    /// of [`Mekf::quality`] hindsight cannot repair. (A gross disagreement pending is settled by the
+    /// next samples: a re-acquisition then supersedes the estimates since the last confirmation,
+    /// [`Mekf::superseded_steps`]; else the estimates stood.)
+    #[must_use]
+    pub fn attitude_held(&self) -> bool {
+        !self.reacquire_pending
+    }
+
     /// After the last [`Mekf::update`]: when it re-acquired the attitude from a gross disagreement,
     /// the number of propagation steps before it since the AS last confirmed the attitude — their
     /// estimates were on the attitude it contradicts (a wrong initial attitude); else 0.
     #[must_use]
     pub fn superseded_steps(&self) -> u32 {
         self.superseded
+    }
+
+    /// Propagation steps since the AS last confirmed the attitude: a later gross re-acquisition
+    /// would supersede at most these ([`Mekf::superseded_steps`]).
+    #[must_use]
+    pub fn unconfirmed_steps(&self) -> u32 {
+        self.unconfirmed_steps
     }
 
     /// After the last [`Mekf::propagate`]: how many increments before it were saturated too, as the
@@ -371,7 +387,7 @@ impl Mekf {
         }
         self.unconfirmed_steps = self.unconfirmed_steps.saturating_add(1);
         let phi = if self.cfg.coning_correction { self.strapdown_rotation(a) } else { a };
-        let dq = Quat::from_rotvec(phi);
+        let dq = strapdown::quat_of_rotvec(phi);
         self.q = self.q.mul(&dq).normalized().unwrap_or(self.q);
         // Rate at the end of the interval: the interval mean a/Tq is the rate at mid-interval;
         // extrapolate half a step with the difference of the last two means (second order).
@@ -397,13 +413,13 @@ impl Mekf {
         let alg = self.cfg.integration;
         let n = alg.window();
         let tq = self.cfg.tq_s;
-        let mut w = [[0.0; 3]; STRAPDOWN_WINDOW];
+        let mut w = [[0.0; 3]; strapdown::MAX_WINDOW];
         let held = self.recent.len();
         for (k, slot) in w.iter_mut().enumerate().take(n) {
             let j = (k + held).saturating_sub(n);
             *slot = self.recent.get(j).map_or(a, |i| vec3::axpy(*i, tq, self.b));
         }
-        w.get(..n).and_then(|win| alg.step(win)).map_or(a, |st| st.rotation_vector())
+        alg.rotation_vector(&w)
     }
 
     /// The transition matrix Φ of the last [`Mekf::propagate`] (identity before the first).
