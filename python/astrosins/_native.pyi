@@ -188,6 +188,7 @@ def allan_fit(
     use_term: Sequence[bool],
     edf_scale: float = 1.0,
 ) -> dict[str, Any]: ...
+def gyro_floor(dtheta: NDArray[np.float64], tau0_s: float) -> dict[str, Any]: ...
 def star_noise(
     t_gyro: NDArray[np.float64],
     dtheta: NDArray[np.float64],

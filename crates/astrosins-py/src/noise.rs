@@ -1,11 +1,13 @@
 //! Bindings of the noise characterization: `astrosins_calib::allan` (overlapping Allan deviation,
-//! EDF, intervals, IEEE 952 fit) and `astrosins_calib::star_noise`. Thin: numerics in the calib crate;
+//! EDF, intervals, IEEE 952 fit), `astrosins_calib::white_floor` (the spectral white floor) and
+//! `astrosins_calib::star_noise`. Thin: numerics in the calib crate;
 //! the Python front is `astrosins.characterize`.
 
 use crate::arrays::{check_cols, from_rows, row};
 use astrosins_calib::allan::{self, NoiseType, TERMS};
 use astrosins_calib::star_noise::{estimate_star_noise, second_differences, GyroTrack};
 use astrosins_calib::stats;
+use astrosins_calib::white_floor::{FloorFit, FloorSpectrum};
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::math::{Quat, Vec3};
 use numpy::ndarray::Array1;
@@ -186,7 +188,51 @@ fn star_noise<'py>(
     Ok(out)
 }
 
+/// The white floor of the increments `dtheta` (N, 3) [rad] at `tau0_s` (white_floor.rs): dict with
+/// the combined fit (arw2_rad2_s, arw2_var, scale2, resolved), the per-axis fits (axis_* arrays of 3),
+/// lattice_rad (3,), segment_len, segments, and per bin freq_hz (B,), psd, model (B, 3) [rad²/Hz] and
+/// kept (B, 3) (1.0 where the combined fit kept the bin).
+#[pyfunction]
+fn gyro_floor<'py>(py: Python<'py>, dtheta: PyReadonlyArray2<'py, f64>, tau0_s: f64) -> PyResult<Bound<'py, PyDict>> {
+    let d = dtheta.as_array();
+    check_cols("dtheta", &d, 3)?;
+    let rows: Vec<[f64; 3]> = (0..d.nrows()).map(|i| row::<3>(&d, i)).collect();
+    let res = py.detach(|| {
+        let spec = FloorSpectrum::new(&rows, tau0_s)?;
+        let all = spec.fit(&[0, 1, 2]);
+        let axes: Vec<FloorFit> = (0..3).map(|a| spec.fit(&[a])).collect();
+        Some((spec, all, axes))
+    });
+    let Some((spec, all, axes)) = res else {
+        return Err(PyValueError::new_err(format!(
+            "gyro: {} increments are too few for the spectral floor (at least 16 half-overlapping segments of 64)",
+            d.nrows()
+        )));
+    };
+    let out = PyDict::new(py);
+    out.set_item("arw2_rad2_s", all.arw2_rad2_s)?;
+    out.set_item("arw2_var", all.arw2_var)?;
+    out.set_item("scale2", all.scale2)?;
+    out.set_item("resolved", all.resolved)?;
+    let per = |f: &dyn Fn(&FloorFit) -> f64| Array1::from_iter(axes.iter().map(f));
+    out.set_item("axis_arw2_rad2_s", per(&|f| f.arw2_rad2_s).into_pyarray(py))?;
+    out.set_item("axis_arw2_var", per(&|f| f.arw2_var).into_pyarray(py))?;
+    out.set_item("axis_scale2", per(&|f| f.scale2).into_pyarray(py))?;
+    out.set_item("axis_resolved", axes.iter().map(|f| f.resolved).collect::<Vec<_>>())?;
+    out.set_item("lattice_rad", Array1::from(spec.lattice_rad.to_vec()).into_pyarray(py))?;
+    out.set_item("segment_len", spec.segment_len)?;
+    out.set_item("segments", spec.segments)?;
+    out.set_item("freq_hz", Array1::from(spec.freq_hz.clone()).into_pyarray(py))?;
+    let nb = spec.freq_hz.len();
+    let cols = |f: &dyn Fn(usize, usize) -> f64| numpy::ndarray::Array2::from_shape_fn((nb, 3), |(k, a)| f(k, a));
+    out.set_item("psd", cols(&|k, a| spec.psd[a][k]).into_pyarray(py))?;
+    out.set_item("model", cols(&|k, a| all.model[a][k]).into_pyarray(py))?;
+    out.set_item("kept", cols(&|k, a| if all.kept[a][k] { 1.0 } else { 0.0 }).into_pyarray(py))?;
+    Ok(out)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(gyro_floor, m)?)?;
     m.add_function(wrap_pyfunction!(allan_variance, m)?)?;
     m.add_function(wrap_pyfunction!(allan_basis, m)?)?;
     m.add_function(wrap_pyfunction!(allan_edf, m)?)?;
