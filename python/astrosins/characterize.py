@@ -1,6 +1,8 @@
 """Sensor noise learned from the telemetry itself, no truth needed (``astrosins characterize``).
 
-**Gyro**: overlapping Allan deviation of the increments per axis on octave cluster times, with
+**Gyro**: the angle random walk the estimators use is that of the white floor of the increments'
+spectrum (:mod:`astrosins.white_floor`), robust to reaction-wheel jitter and motion; beside it, the
+standard figure: overlapping Allan deviation of the increments per axis on octave cluster times, with
 χ² confidence intervals from the equivalent degrees of freedom (NIST SP 1065 Table 5), and the
 non-negative weighted fit of the IEEE Std 952-1997 Annex C terms: quantization Q, angle random walk
 N, bias instability B, rate random walk K (``astrosins_calib::allan``). On a maneuvering spacecraft
@@ -8,7 +10,8 @@ the raw Allan deviation measures the motion (a rate change ω̇ adds ω̇²τ²/
 increments are analysed with the motion removed (quadratic Savitzky–Golay over 2L + 1 increments),
 whose exact effect on white and quantization noise is in the fitted basis; the short cluster times
 resolve N and Q, not B and K (``static=True``: a bench recording, the raw Allan deviation and all
-four terms).
+four terms). Where the two N disagree beyond their intervals (jitter or motion at short cluster
+times), a note says so; the Allan fit's B and K (static) still give the rate random walk.
 
 **Star tracker**: per head, the full 3×3 body-axes noise covariance from the second difference of
 the star-minus-gyro residual (the gyro's share, from the Allan fit, removed; robust 5σ-equivalent
@@ -29,6 +32,7 @@ import numpy as np
 
 from astrosins import _native
 from astrosins.telemetry import F64, Calibration, GyroData, SensorNoise, StarData, Telemetry
+from astrosins.white_floor import WhiteFloor, white_floor
 
 log = logging.getLogger(__name__)
 
@@ -97,11 +101,32 @@ class AllanCurve:
 
 @dataclass(frozen=True)
 class GyroCharacterization:
+    """The Allan curves (per axis and ``combined``) and the white ``floor`` (None: too short)."""
+
     tq_s: float
     duration_s: float
     motion_removed: bool
     axes: tuple[AllanCurve, AllanCurve, AllanCurve]
     combined: AllanCurve
+    floor: WhiteFloor | None = None
+
+    @property
+    def arw_rad_rt_s(self) -> float:
+        """The N the estimators use: the floor's, the Allan fit's without one."""
+        return self.floor.arw_rad_rt_s if self.floor is not None else self.combined.fit.arw_rad_rt_s
+
+    def terms(self) -> NoiseTerms:
+        """Q², N² and their covariance for the star noise's gyro share: the floor's (Q from the
+        increments' lattice), the Allan fit's without one."""
+        f = self.floor
+        if f is None:
+            return self.combined.fit
+        return _white_terms(f.quant2_rad2, f.arw_rad_rt_s, f.arw_sigma_rad_rt_s, f.arw2_var, f.scale2)
+
+    def disagreement(self) -> str | None:
+        """The note when the Allan and floor N disagree (jitter or motion), else None."""
+        a = self.combined.fit
+        return None if self.floor is None else self.floor.disagreement(a.arw_rad_rt_s, a.sigma[1])
 
 
 @dataclass(frozen=True)
@@ -141,8 +166,9 @@ class HeadCharacterization:
 
 @dataclass(frozen=True)
 class Characterization:
-    """What :func:`characterize` learned, the :class:`SensorNoise` for the estimators, and the
-    guard-rail ``warnings`` (each a sentence; the CLI prefixes ``warning:``)."""
+    """What :func:`characterize` learned, the :class:`SensorNoise` for the estimators, the
+    guard-rail ``warnings`` (each a sentence; the CLI prefixes ``warning:``) and informative
+    ``notes`` (the Allan and floor N disagreeing: jitter or motion present)."""
 
     gyro: GyroCharacterization | None
     heads: tuple[HeadCharacterization, ...]
@@ -150,6 +176,7 @@ class Characterization:
     gyro_learned: bool
     star_learned: bool
     warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
 
 
 def _terms(fit: dict[str, object], resolved_terms: tuple[bool, ...]) -> NoiseTerms:
@@ -209,7 +236,7 @@ def characterize_gyro(gyro: GyroData, *, static: bool = False) -> GyroCharacteri
     combined = _curve("mean", tq, _mean_of_axes(per_axis), basis, n_an + 1, use, 3.0)
     combined = _with_batch_sigma(combined, d, tq, factors, basis, use, half, clip)
     dur = float(gyro.t[-1] - gyro.t[0] + tq)
-    return GyroCharacterization(tq, dur, not static, (curves[0], curves[1], curves[2]), combined)
+    return GyroCharacterization(tq, dur, not static, (curves[0], curves[1], curves[2]), combined, white_floor(gyro))
 
 
 def _mean_of_axes(per_axis: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
@@ -328,14 +355,23 @@ def characterize(
         gyro = gyro.gyro
     default = SensorNoise.paper_default()
     warnings: list[str] = []
+    notes: list[str] = []
     g = characterize_gyro(gyro, static=static) if len(gyro) >= 4 * MOTION_HALF else None
-    gyro_ok = g is not None and g.duration_s >= MIN_GYRO_DURATION_S and g.combined.fit.arw_rad_rt_s > 0
+    gyro_ok = g is not None and g.duration_s >= MIN_GYRO_DURATION_S and g.arw_rad_rt_s > 0
     if not gyro_ok:
         dur = 0.0 if g is None else g.duration_s
         warnings.append(
             f"gyro: {dur:.1f} s of increments (fewer than {MIN_GYRO_DURATION_S:g} s): the default gyro noise is used"
         )
-    arw = g.combined.fit.arw_rad_rt_s if (g is not None and gyro_ok) else default.arw_rad_rt_s
+    elif g is not None and g.floor is not None and not g.floor.resolved:
+        kept = float(np.mean(g.floor.kept))
+        warnings.append(
+            f"gyro: lines and motion cover the increments' spectrum ({kept:.0%} of it left): the white floor "
+            f"{g.floor.arw_rad_rt_s / RAD_PER_ARCSEC:.4g}″/√s used is an upper bound of the angle random walk"
+        )
+    if g is not None and gyro_ok and (note := g.disagreement()) is not None:
+        notes.append(note)
+    arw = g.arw_rad_rt_s if (g is not None and gyro_ok) else default.arw_rad_rt_s
     rrw = default.rrw_rad_s_rt_s
     if g is not None and gyro_ok and g.combined.fit.resolved[3]:
         rrw = max(g.combined.fit.rrw_rad_s_rt_s, rrw)
@@ -346,7 +382,7 @@ def characterize(
     if star is None:
         warnings.append("star: no star file: the default star-tracker noise is used")
     elif g is not None:
-        terms = g.combined.fit if gyro_ok else _default_terms(default)
+        terms = g.terms() if gyro_ok else _default_terms(default)
         heads = characterize_star(gyro, star, terms, calibration)
         short = [h for h in heads if h.n_samples < MIN_STAR_SAMPLES or h.n_triples < MIN_STAR_SAMPLES // 2]
         for h in short:
@@ -373,13 +409,22 @@ def characterize(
     )
     for w in warnings:
         log.warning("%s", w)
-    return Characterization(g, heads, noise, gyro_ok, star_ok, warnings)
+    for w in notes:
+        log.info("%s", w)
+    return Characterization(g, heads, noise, gyro_ok, star_ok, warnings, notes)
 
 
 def _default_terms(d: SensorNoise) -> NoiseTerms:
-    z = np.zeros((4, 4))
-    coef = np.array([0.0, d.arw_rad_rt_s**2, 0.0, 0.0])
-    return NoiseTerms(0.0, d.arw_rad_rt_s, 0.0, 0.0, (0.0,) * 4, (False,) * 4, coef, z, math.nan)  # type: ignore[arg-type]
+    return _white_terms(0.0, d.arw_rad_rt_s, 0.0, 0.0, math.nan)
+
+
+def _white_terms(q2: float, n: float, n_sigma: float, n2_var: float, chi2: float) -> NoiseTerms:
+    """Q and N only (B, K zero), N² with variance ``n2_var``."""
+    cov = np.zeros((4, 4))
+    cov[1, 1] = n2_var
+    q = math.sqrt(q2)
+    sigma = (0.0, n_sigma, 0.0, 0.0)
+    return NoiseTerms(q, n, 0.0, 0.0, sigma, (q > 0, n_sigma > 0, False, False), np.array([q2, n * n, 0, 0]), cov, chi2)
 
 
 def learned_noise(
