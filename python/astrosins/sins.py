@@ -34,6 +34,8 @@ PAPER_G1 = 0.1
 PAPER_G2_PER_S = 0.004
 #: The AS period without star data: the core's To.
 DEFAULT_TO_S: float = float(CORE_DEFAULTS["to_s"])
+#: Star samples closer than this many Tq are one instant (several heads sampled together).
+SAME_INSTANT_TQ = 1e-3
 
 
 @dataclass(frozen=True)
@@ -135,14 +137,18 @@ def default_sg_window(tq_s: float) -> int:
 
 
 def infer_to_s(star: StarData | None, tq_s: float, integration: str = "strapdown") -> float:
-    """The AS period: median spacing of the valid star samples (:data:`DEFAULT_TO_S` without); for the
-    paper's pasted-cubic integration rounded to a multiple of Tq (its intervals hold whole increments)."""
+    """The AS period: median spacing of the distinct instants of the valid star samples (rows of
+    several heads at one instant, within 1e-3·Tq, count once; :data:`DEFAULT_TO_S` without two
+    instants); for the paper's pasted-cubic integration rounded to a multiple of Tq (its intervals
+    hold whole increments)."""
     if star is None:
         return DEFAULT_TO_S
-    t = np.asarray(star.t, dtype=np.float64)[np.asarray(star.valid, dtype=bool)]
-    if len(t) < 2:
+    t = np.sort(np.asarray(star.t, dtype=np.float64)[np.asarray(star.valid, dtype=bool)])
+    gaps = np.diff(t)
+    gaps = gaps[gaps > SAME_INSTANT_TQ * tq_s]
+    if len(gaps) == 0:
         return DEFAULT_TO_S
-    spacing = float(np.median(np.diff(np.sort(t))))
+    spacing = float(np.median(gaps))
     if integration == "pasted_cubic":
         return max(1, round(spacing / tq_s)) * tq_s
     return spacing
