@@ -47,7 +47,11 @@ def test_characterize_writes_a_config_estimate_accepts(agile: Path, tmp_path: Pa
     assert conf.noise.arw_rad_rt_s / cfg.RAD_PER_ARCSEC == pytest.approx(0.05, rel=0.05)
     ((idx, _q, sig),) = conf.noise.star_heads
     assert idx == 0 and sig[2] == pytest.approx(4.0, rel=0.15) and sig[0] == pytest.approx(0.5, rel=0.15)
-    assert data["characterize"]["arw_sigma_arcsec_rt_s"] > 0
+    info = data["characterize"]
+    assert info["arw_sigma_arcsec_rt_s"] > 0 and info["arw_source"] == "spectral floor"
+    # The [characterize] ARW is the one [sensors] gives the estimators; the Allan fit's beside it.
+    assert info["arw_arcsec_rt_s"] == data["sensors"]["arw_arcsec_rt_s"]
+    assert info["allan_arw_arcsec_rt_s"] == pytest.approx(info["arw_arcsec_rt_s"], rel=0.05)
     assert "Noise learned from the telemetry" in r.output
     est = tmp_path / "est.csv"
     r2 = runner.invoke(

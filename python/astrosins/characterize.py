@@ -397,7 +397,8 @@ def characterize(
         else:
             star_ok = True
             star_noise = math.sqrt(float(np.mean([h.sigma_per_axis_rad**2 for h in heads])))
-            gains = [h.rate_gain_per_deg_s for h in heads if h.rate_gain_significant]
+            # The gain each head's σ0 was scaled with (max(k, 0), significant or not).
+            gains = [max(h.rate_gain_per_deg_s, 0.0) for h in heads if math.isfinite(h.rate_gain_per_deg_s)]
             gain = float(np.mean(gains)) if gains else 0.0
     per_head = tuple(
         (h.head, h.q_bh, tuple(float(s) / RAD_PER_ARCSEC for s in h.principal_sigma_rad)) for h in heads if h.head >= 0

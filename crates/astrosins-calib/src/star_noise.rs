@@ -18,10 +18,16 @@
 //! correlations −4/6 and 1/6, so the sample variance of n triples has `var = (2σ⁴/n)(1 + 2Σρ²) =
 //! (2σ⁴/n)·70/36` (Bartlett's formula, Priestley, Spectral Analysis and Time Series (1981), eq.
 //! (5.3.22)): EDF = 36n/70. The gyro share and its uncertainty reduce the EDF of Σ (delta method).
+//! Principal variances equal within their sampling error (Anderson's test of equal roots) are
+//! pooled: the sample eigenvalues of equal true ones repel, and the pooled mean is unbiased.
 //!
-//! **Rate dependence.** The triples binned by body rate |ω| (gyro) give σ per bin; the weighted
-//! line σ(ω) = σ0 + c·|ω| gives the gain k = c/σ0 of the model σ(ω) = σ0(1 + k|ω|) (the MEKF's and
-//! the simulator's), reported when c exceeds [`RATE_GAIN_Z`] of its standard error.
+//! **Rate dependence.** The triples, whitened by their covariance (every axis of an anisotropic
+//! head weighs alike), binned by body rate |ω| (gyro) give σ per bin; the weighted line
+//! σ(ω) = σ0 + c·|ω| gives the gain k = c/σ0 of the model σ(ω) = σ0(1 + k|ω|) (the MEKF's and the
+//! simulator's), called significant when c exceeds [`RATE_GAIN_Z`] of its standard error. Σ is then
+//! taken at zero rate with max(k, 0) (applied whether significant or not: a threshold would bias
+//! σ0 where the gain is real but small), and the variance of each principal σ² includes the gain's
+//! error through its derivative (delta method).
 
 use crate::stats::{chi2_quantile, solve_spd, sym3_eigen};
 use astrosins_core::calibration::{GyroCalibration, IncrementCorrector};
@@ -34,6 +40,8 @@ pub const EDF_PER_TRIPLE: f64 = 36.0 / 70.0;
 /// Two intervals whose lengths differ by more than this fraction are not used: the bias cancels
 /// only with equal spacing (1 % of 0.25 s at 1″/s bias leaves 0.0025″).
 pub const SPACING_TOL: f64 = 0.01;
+/// Principal variances are pooled unless their equality is rejected at this probability.
+pub const EQUAL_ROOTS_PROB: f64 = 0.01;
 /// A rate gain is reported when its estimate exceeds this many standard errors (99.7 %).
 pub const RATE_GAIN_Z: f64 = 3.0;
 /// Rate bins [°/s] of the rate dependence and the fewest triples a bin needs.
@@ -216,16 +224,18 @@ pub struct StarNoiseEstimate {
     pub n_clipped: usize,
     /// Σ, body axes [rad²], at zero body rate when a rate gain is reported.
     pub cov_rad2: [[f64; 3]; 3],
-    /// Eigenvalues of Σ (ascending) [rad²] and its eigenvectors (columns; the last is the axis of
-    /// the largest noise: a single head's boresight).
+    /// Eigenvalues of Σ (ascending) [rad²], those the data cannot tell apart pooled
+    /// ([`equal_eigenvalue_groups`]), and its eigenvectors (columns; the last is the axis of the
+    /// largest noise: a single head's boresight).
     pub principal_var_rad2: [f64; 3],
     pub principal_axes: [[f64; 3]; 3],
     /// EDF of each principal variance (after the gyro share).
     pub principal_edf: [f64; 3],
     /// Per rate bin: (mean |ω| [rad/s], σ per axis [rad], its standard error [rad], triples).
     pub rate_bins: Vec<(f64, f64, f64, usize)>,
-    /// σ(ω) = σ0(1 + k|ω|[°/s]): k [1/(°/s)] and its standard error; `rate_gain_significant` when
-    /// k exceeds [`RATE_GAIN_Z`] standard errors (else k is not used: 0 in `cov_rad2`'s scaling).
+    /// σ(ω) = σ0(1 + k|ω|[°/s]): k [1/(°/s)] and its standard error (max(k, 0) scales `cov_rad2`
+    /// to zero rate; NaN with fewer than two bins: no scaling); `rate_gain_significant` when k
+    /// exceeds [`RATE_GAIN_Z`] standard errors (the growth the data shows beyond doubt).
     pub rate_gain_per_deg_s: f64,
     pub rate_gain_sigma_per_deg_s: f64,
     pub rate_gain_significant: bool,
@@ -237,13 +247,17 @@ pub fn estimate_star_noise(triples: &[Triple], arw2_rad2_s: f64, arw2_var: f64, 
     let n = triples.len();
     let v: Vec<Vec3> = triples.iter().map(|x| x.s_rad).collect();
     let gyro = |x: &Triple| arw2_rad2_s * x.span_s + 6.0 * quant2_rad2;
-    // First pass: no rate scaling; the bins and the rate gain; then Σ at zero rate if k is supported.
+    // First pass: no rate scaling; the bins (whitened by this pass's moment) and the rate gain;
+    // then Σ at zero rate.
     let ones = vec![1.0; n];
-    let (_, _, keep) = robust_second_moment(&v, &ones);
-    let bins = rate_bins(triples, &keep, &gyro);
+    let (m_all, _, keep) = robust_second_moment(&v, &ones);
+    let bins = rate_bins(triples, &keep, &gyro, &m_all);
     let (k, k_sigma) = fit_rate_gain(&bins);
-    let significant = k.is_finite() && k_sigma.is_finite() && k > RATE_GAIN_Z * k_sigma;
-    let gain = if significant { k } else { 0.0 };
+    let fitted = k.is_finite() && k_sigma.is_finite();
+    let significant = fitted && k > RATE_GAIN_Z * k_sigma;
+    // Any fitted gain is applied (≥ 0): a hard threshold would bias σ0 where the gain is real but
+    // under RATE_GAIN_Z; its error enters each σ's EDF.
+    let gain = if fitted { k.max(0.0) } else { 0.0 };
     let scale: Vec<f64> = triples.iter().map(|x| 1.0 + gain * x.rate_rad_s / RAD_PER_DEG).collect();
     let (m, _, keep) = robust_second_moment(&v, &scale);
     let used: Vec<usize> = (0..n).filter(|i| keep[*i]).collect();
@@ -255,20 +269,47 @@ pub fn estimate_star_noise(triples: &[Triple], arw2_rad2_s: f64, arw2_var: f64, 
         span * span * arw2_var
     };
     let mut cov = [[0.0; 3]; 3];
-    for a in 0..3 {
-        for b in 0..3 {
-            cov[a][b] = (m[a][b] - if a == b { g } else { 0.0 }) / 6.0;
-        }
-    }
     let (vals, vecs) = sym3_eigen(&m);
+    // d(6λ_star)/dk of each principal variance (the zero-rate extrapolation's sensitivity to the
+    // fitted gain): M(k) = mean s sᵀ/scale², dM/dk = mean −2(ω/°/s) s sᵀ/scale³, likewise the gyro share.
+    let dk = |i: usize| -> f64 {
+        if gain <= 0.0 {
+            return 0.0;
+        }
+        let axis = [vecs[0][i], vecs[1][i], vecs[2][i]];
+        used.iter()
+            .map(|&j| {
+                let w = -2.0 * (triples[j].rate_rad_s / RAD_PER_DEG) / scale[j].powi(3);
+                w * (vec3::dot(axis, triples[j].s_rad).powi(2) - gyro(&triples[j]))
+            })
+            .sum::<f64>()
+            / nu
+    };
     let edf_s = EDF_PER_TRIPLE * nu;
+    // Principal variances pooled where the data cannot tell them apart (sample eigenvalues of equal
+    // true ones repel: the smaller reads low, the larger high).
+    let groups = equal_eigenvalue_groups(&vals, edf_s);
     let mut pv = [0.0; 3];
     let mut pedf = [0.0; 3];
-    for i in 0..3 {
-        let star = (vals[i] - g) / 6.0;
-        pv[i] = star;
-        let var = (2.0 * vals[i] * vals[i] / edf_s + g_var) / 36.0;
-        pedf[i] = if star > 0.0 { 2.0 * star * star / var } else { 0.0 };
+    for group in &groups {
+        let q = group.len() as f64;
+        let lam: f64 = group.iter().map(|&i| vals[i]).sum::<f64>() / q;
+        let star = (lam - g) / 6.0;
+        // Sampling (χ² EDF, independent across the group's axes), and the errors every axis shares:
+        // the gyro share's and the gain's (delta method).
+        let sampling: f64 = group.iter().map(|&i| 2.0 * vals[i] * vals[i] / edf_s).sum::<f64>() / (q * q);
+        let gain: f64 = group.iter().map(|&i| dk(i)).sum::<f64>() / q * k_sigma;
+        let var = (sampling + g_var + gain * gain) / 36.0;
+        for &i in group {
+            pv[i] = star;
+            pedf[i] = if star > 0.0 { 2.0 * star * star / var } else { 0.0 };
+        }
+    }
+    // Σ with the pooled principal variances (same trace).
+    for a in 0..3 {
+        for b in 0..3 {
+            cov[a][b] = (0..3).map(|i| vecs[a][i] * pv[i] * vecs[b][i]).sum();
+        }
     }
     StarNoiseEstimate {
         n_triples: n,
@@ -284,29 +325,89 @@ pub fn estimate_star_noise(triples: &[Triple], arw2_rad2_s: f64, arw2_var: f64, 
     }
 }
 
-/// σ per axis in each rate bin with enough triples: (mean |ω|, σ, standard error of σ, count).
-fn rate_bins(triples: &[Triple], keep: &[bool], gyro: &dyn Fn(&Triple) -> f64) -> Vec<(f64, f64, f64, usize)> {
+/// Groups of equal principal variances: the sample eigenvalues `vals` (ascending) of a covariance
+/// with `edf` degrees of freedom each pass Anderson's test of equal roots, `ν(q ln λ̄ − Σ ln λ_i) ~
+/// χ²(q(q + 1)/2 − 1)` (Anderson, Ann. Math. Statist. 34 (1963), §7), at [`EQUAL_ROOTS_PROB`]: all
+/// three (an isotropic head), else the adjacent pair of the smaller statistic (a head's two
+/// cross-boresight axes), else none.
+pub fn equal_eigenvalue_groups(vals: &[f64; 3], edf: f64) -> Vec<Vec<usize>> {
+    let stat = |idx: &[usize]| -> f64 {
+        if idx.iter().any(|&i| vals[i] <= 0.0) {
+            return f64::INFINITY;
+        }
+        let q = idx.len() as f64;
+        let mean = idx.iter().map(|&i| vals[i]).sum::<f64>() / q;
+        edf * (q * mean.ln() - idx.iter().map(|&i| vals[i].ln()).sum::<f64>())
+    };
+    let limit = |q: f64| chi2_quantile(1.0 - EQUAL_ROOTS_PROB, q * (q + 1.0) / 2.0 - 1.0);
+    if stat(&[0, 1, 2]) <= limit(3.0) {
+        return vec![vec![0, 1, 2]];
+    }
+    let (s01, s12) = (stat(&[0, 1]), stat(&[1, 2]));
+    if s01.min(s12) <= limit(2.0) {
+        if s01 <= s12 {
+            return vec![vec![0, 1], vec![2]];
+        }
+        return vec![vec![0], vec![1, 2]];
+    }
+    vec![vec![0], vec![1], vec![2]]
+}
+
+/// σ in each rate bin with enough triples: (mean |ω|, σ per axis [rad], its standard error, count).
+/// The triples are whitened by the whole record's moment `m_all` first (W = M^{-1/2}: every axis of
+/// an anisotropic head weighs alike, and the bin's three whitened axes are independent with equal
+/// variance, so its EDF is 3·36n/70); the bin's level, the mean |W s|²/3 less the whitened gyro
+/// share, is (1 + k|ω|)² times that at zero rate, reported back as σ per axis (×√(tr(Σ)/3) of the
+/// record over its whitened level).
+fn rate_bins(
+    triples: &[Triple],
+    keep: &[bool],
+    gyro: &dyn Fn(&Triple) -> f64,
+    m_all: &[[f64; 3]; 3],
+) -> Vec<(f64, f64, f64, usize)> {
+    let (vals, vecs) = sym3_eigen(m_all);
+    if vals[0] <= 0.0 {
+        return Vec::new();
+    }
+    // W = V diag(λ^{-1/2}) Vᵀ; tr(W Wᵀ) = Σ 1/λ.
+    let white = |x: Vec3| -> Vec3 {
+        let mut out = [0.0; 3];
+        for i in 0..3 {
+            let axis = [vecs[0][i], vecs[1][i], vecs[2][i]];
+            out = vec3::axpy(out, vec3::dot(axis, x) / vals[i].sqrt(), axis);
+        }
+        out
+    };
+    let tr_ww: f64 = vals.iter().map(|l| 1.0 / l).sum();
+    let level = |idx: &[usize]| -> (f64, f64) {
+        let n = idx.len() as f64;
+        let ss: f64 = idx.iter().map(|&i| vec3::norm2(white(triples[i].s_rad))).sum::<f64>() / (3.0 * n);
+        let g: f64 = idx.iter().map(|&i| gyro(&triples[i])).sum::<f64>() / n;
+        (ss - g * tr_ww / 3.0, ss)
+    };
+    let all: Vec<usize> = (0..triples.len()).filter(|&i| keep[i]).collect();
+    let (u_all, _) = level(&all);
+    let g_all: f64 = all.iter().map(|&i| gyro(&triples[i])).sum::<f64>() / all.len().max(1) as f64;
+    let sigma2_all = (m_all[0][0] + m_all[1][1] + m_all[2][2] - 3.0 * g_all) / 18.0;
+    if !(u_all > 0.0 && sigma2_all > 0.0) {
+        return Vec::new();
+    }
     let mut out = Vec::new();
     for w in RATE_BIN_EDGES_DEG_S.windows(2) {
         let (lo, hi) = (w[0] * RAD_PER_DEG, w[1] * RAD_PER_DEG);
-        let idx: Vec<usize> = (0..triples.len())
-            .filter(|&i| keep[i] && triples[i].rate_rad_s >= lo && triples[i].rate_rad_s < hi)
-            .collect();
+        let idx: Vec<usize> =
+            all.iter().copied().filter(|&i| triples[i].rate_rad_s >= lo && triples[i].rate_rad_s < hi).collect();
         if idx.len() < MIN_TRIPLES_PER_BIN {
             continue;
         }
-        let n = idx.len() as f64;
-        let ss: f64 = idx.iter().map(|&i| vec3::norm2(triples[i].s_rad)).sum::<f64>() / (3.0 * n);
-        let g: f64 = idx.iter().map(|&i| gyro(&triples[i])).sum::<f64>() / n;
-        let var = (ss - g) / 6.0;
-        if var <= 0.0 {
+        let (u, ss) = level(&idx);
+        if u <= 0.0 {
             continue;
         }
+        let n = idx.len() as f64;
         let rate: f64 = idx.iter().map(|&i| triples[i].rate_rad_s).sum::<f64>() / n;
-        // σ² from 3 axes × n triples: EDF ≈ 3·36n/70 (isotropic; an anisotropic head has fewer, so
-        // the error is a lower bound), and se(σ) = σ/√(2·EDF).
-        let edf = 3.0 * EDF_PER_TRIPLE * n * (var / (ss / 6.0));
-        let sigma = var.sqrt();
+        let edf = 3.0 * EDF_PER_TRIPLE * n * (u / ss);
+        let sigma = (u / u_all * sigma2_all).sqrt();
         out.push((rate, sigma, sigma / (2.0 * edf).sqrt(), idx.len()));
     }
     out
