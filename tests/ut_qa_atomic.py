@@ -70,3 +70,12 @@ def test_telemetry_write_failure_leaves_nothing(tmp_path: Path, monkeypatch: pyt
     with pytest.raises(OSError, match="disk full"):
         simulate.write_telemetry(tel, out)
     assert _listing(tmp_path) == ["tel", "tel/gyro.csv"] and (out / "gyro.csv").read_text() == "old"
+
+
+def test_atomic_dir_into_the_current_directory(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``--out .`` (the current directory, a path with no name) works and keeps what is there."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "kept.txt").write_text("x")
+    with io.atomic_dir(".") as tmp:
+        (tmp / "gyro.csv").write_text("t\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gyro.csv", "kept.txt"]

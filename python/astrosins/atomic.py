@@ -190,7 +190,8 @@ def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yields a temporary directory beside ``path``; only if the block succeeds is every file in it
     moved into ``path`` (created if missing; other files already there are kept), each by an atomic
     rename. A failure part-way leaves ``path`` as it was (no partial set of outputs)."""
-    path = check_output_dir(path)
+    # Absolute, so that "." or "out/.." has a name and a parent to put the temporary beside.
+    path = check_output_dir(path).absolute().resolve()
     path.parent.mkdir(parents=True, exist_ok=True)
     sweep_stale(path.parent, path.name)
     tmp = temporary_name(path)
