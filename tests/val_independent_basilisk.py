@@ -280,7 +280,8 @@ def test_files_pass_the_astrosins_readers_and_tell_the_true_noise(tmp_path) -> N
     conf = load_config(paths["noise"])
     assert conf.noise.arw_rad_rt_s == pytest.approx(NOISY.gyro_noise_arcsec * RAD_PER_ARCSEC / math.sqrt(NOISY.tq_s))
     assert conf.noise.star_noise_rad == pytest.approx(bt.star_noise_body_rms_rad(NOISY))
-    assert set(conf.mekf["heads"]) == {"0", "1"}
+    # The heads' own noise in [sensors]: every estimator (the SINS too) is given the same model.
+    assert [h for h, _, _ in conf.noise.star_heads] == [0, 1]
 
 
 # ------------------------------------------------------------------------------------ estimators
@@ -333,6 +334,25 @@ def test_told_the_true_noise_each_estimator_meets_the_optimum_on_routes(method: 
     ratio = _check_pooled(_bound_runs(method, passes), passes)
     assert np.all(ratio < BOUND_RATIO_TOL), ratio
     assert np.all(ratio > 1.0 / BOUND_RATIO_TOL), ratio  # far below the optimum is a metric bug
+
+
+#: The SINS against the MEKF on the same data and noise model, routes (both corrected there): the
+#: like-for-like goal of the SINS (within 5 % of the standard filter).
+SINS_OVER_MEKF_ROUTE_TOL = 1.05
+
+
+def test_told_anisotropic_heads_the_sins_matches_the_mekf_on_routes() -> None:
+    """Three heads 5× noisier about their boresights, the true noise given as a configuration: the
+    SINS must use each head's own noise as the MEKF does (with one isotropic σ it was 1.7× worse)."""
+    ratios = []
+    for seed in (1, 2):
+        scn = replace(BasiliskScenario(), heads=3, star_boresight_factor=5.0, seed=seed)
+        tel = bt.telemetry(scn)
+        conf = _true_noise(scn)
+        sins_rms = tm.figures(estimate.run("sins", tel.gyro, tel.star, config=conf), tel).route_rms_arcsec
+        mekf_rms = tm.figures(estimate.run("mekf", tel.gyro, tel.star, config=conf), tel).route_rms_arcsec
+        ratios.append(sins_rms / mekf_rms)
+    assert max(ratios) <= SINS_OVER_MEKF_ROUTE_TOL, ratios
 
 
 def test_mekf_meets_the_optimum_at_the_other_rate_pairs() -> None:

@@ -391,7 +391,8 @@ def _basilisk_version() -> str:
 
 def noise_toml(scn: BasiliskScenario) -> str:
     """The estimator configuration that tells the true noise (``astrosins estimate --config``): the
-    ``[sensors]`` table, and for the MEKF/smoother each head's mounting and per-axis noise."""
+    ``[sensors]`` table with each head's mounting and per-axis noise (``[sensors.heads.N]``: every
+    estimator is given the same noise model, the SINS as well as the MEKF and the smoother)."""
     lines = [
         "# The noise this Basilisk pass was generated with (tests/independent/basilisk_telemetry.py).",
         "[sensors]",
@@ -404,7 +405,7 @@ def noise_toml(scn: BasiliskScenario) -> str:
         for h in range(scn.heads):
             s = scn.star_noise_arcsec
             lines += [
-                f"[mekf.heads.{h}]",
+                f"[sensors.heads.{h}]",
                 f"q_bh = [{', '.join(repr(float(x)) for x in head_mount(h, scn.heads))}]",
                 f"noise_arcsec = [{s!r}, {s!r}, {s * scn.star_boresight_factor!r}]",
             ]
