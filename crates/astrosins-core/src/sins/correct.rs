@@ -251,13 +251,17 @@ impl CorrectionStage {
 
     /// Takes the AS samples of the node at `t_node_s`: those after `t_prev_s` (the previous node;
     /// None for the first node of a stretch, which takes only samples at its own time) up to the
-    /// node, in time order. Older samples are counted as lost.
-    pub fn stars_for_node(&mut self, t_prev_s: Option<f64>, t_node_s: f64) -> NodeStars {
+    /// node, in time order (None when no sample is due by the node). Older samples are counted as lost.
+    pub fn stars_for_node(&mut self, t_prev_s: Option<f64>, t_node_s: f64) -> Option<NodeStars> {
         // Same instant: within 1e-6 Tq, or a few float64 steps of the time tag where those are
         // coarser (2.4e-7 s at Unix time 1.7e9 s; tags on any epoch, DESIGN.md §3).
         let eps = (1e-6 * self.tq_s).max(TIME_ULPS * f64::EPSILON * libm::fabs(t_node_s));
         let lower = t_prev_s.map_or(t_node_s - eps, |t| t + eps);
         self.processed_t = t_node_s + eps;
+        if self.stars.front().is_none_or(|s| s.t_s > t_node_s + eps) {
+            // Most nodes have no sample: no NodeStars (≈ 1 KB) is built or copied for them.
+            return None;
+        }
         let mut out = NodeStars::EMPTY;
         while let Some(s) = self.stars.front().copied() {
             if s.t_s > t_node_s + eps {
@@ -273,7 +277,7 @@ impl CorrectionStage {
                 self.off_grid += 1;
             }
         }
-        out
+        Some(out)
     }
 
     /// The AS noise covariance of a sample taken at body rate `omega` [rad/s]: its own `r_body` (a

@@ -484,11 +484,12 @@ impl Sins {
         let t_prev = (!first).then(|| self.clock.time_of(g - 1));
         let stars = self.correct.stars_for_node(t_prev, t);
         let carried;
-        let measured: &[Option<Measured>] = if stars.is_empty() {
-            &[]
-        } else {
-            carried = self.carried_stars(&stars, &dq, t_prev.unwrap_or(t));
-            &carried
+        let measured: &[Option<Measured>] = match &stars {
+            Some(s) if !s.is_empty() => {
+                carried = self.carried_stars(s, &dq, t_prev.unwrap_or(t));
+                &carried
+            }
+            _ => &[],
         };
         let mut att = Attitude { q: self.q_node, known: self.attitude_known };
         let rate_now = if measured.is_empty() { [0.0; 3] } else { self.node_rate(g, source) };
