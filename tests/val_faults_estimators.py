@@ -21,12 +21,6 @@ from fault_runs import TAG_LEARNED_REL_TOL, assert_never_wrong, learned_range, r
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the SINS's χ² NIS gate (gate_chi2) rejects good samples while the bias converges after an "
-    "outage at the start: agile-jitter seed 2 ends 4.4″ on routes against 1.06″ for the pass cut there "
-    "(1.09″ with gate_chi2 = 0), bias 8 % — warned only as 'bias has not converged'",
-)
 def test_outage_at_the_start(fault_row: FaultRow) -> None:
     rs = runs("outage at the start")
     assert_never_wrong(rs, fi.FAULTS_BY_NAME["outage at the start"])

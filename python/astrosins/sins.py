@@ -60,6 +60,8 @@ PAPER_SCHEME: dict[str, Any] = {
     "max_angular_accel_deg_s2": 0.0,
     "mode": "smoothed",
 }
+#: Star samples closer than this many Tq are one instant (several heads sampled together).
+SAME_INSTANT_TQ = 1e-3
 
 
 @dataclass(frozen=True)
@@ -162,14 +164,18 @@ def default_sg_window(tq_s: float, mode: str = "smoothed") -> int:
 
 
 def infer_to_s(star: StarData | None, tq_s: float, integration: str = "strapdown") -> float:
-    """The AS period: median spacing of the valid star samples (:data:`DEFAULT_TO_S` without); for the
-    paper's pasted-cubic integration rounded to a multiple of Tq (its intervals hold whole increments)."""
+    """The AS period: the mean period (:func:`mean_period`) of the distinct instants of the valid star samples (rows of
+    several heads at one instant, within 1e-3·Tq, count once; :data:`DEFAULT_TO_S` without two
+    instants); for the paper's pasted-cubic integration rounded to a multiple of Tq (its intervals
+    hold whole increments)."""
     if star is None:
         return DEFAULT_TO_S
-    t = np.asarray(star.t, dtype=np.float64)[np.asarray(star.valid, dtype=bool)]
-    if len(t) < 2:
+    t = np.sort(np.asarray(star.t, dtype=np.float64)[np.asarray(star.valid, dtype=bool)])
+    gaps = np.diff(t)
+    if not np.any(gaps > SAME_INSTANT_TQ * tq_s):
         return DEFAULT_TO_S
-    spacing = mean_period(np.sort(t))
+    distinct = np.concatenate([t[:1], t[1:][gaps > SAME_INSTANT_TQ * tq_s]])
+    spacing = mean_period(distinct)
     ratio = spacing / tq_s
     if integration == "pasted_cubic" or abs(ratio - round(ratio)) <= CLOCK_RATIO_TOL * ratio:
         # Whole gyro periods on one clock are exactly that (the float64 steps of the tags aside).
