@@ -67,8 +67,8 @@ def test_outliers(fault_row: FaultRow) -> None:
         fault_row,
         "outliers",
         (
-            "SINS 5σ gate (counter `outliers`), MEKF NIS gate χ²(3) 99.9 %; beyond 10× the gate the rows "
-            "until the next sample are flagged"
+            "SINS 5σ gate (counter `outliers`), MEKF NIS gate χ²(3) 99.9 %; beyond 10× the gate the SINS flags "
+            "the rows until the next sample; a later re-acquisition that proves it right flags the rows before"
         ),
         rs,
     )
@@ -203,8 +203,8 @@ def test_wrong_initial_attitude(fault_row: FaultRow) -> None:
         fault_row,
         "wrong initial attitude",
         (
-            "first sample beyond 10× the agreement gate: rows flagged; the second agrees with it (inertial "
-            "frame): re-acquired, the rows before flagged"
+            "first sample beyond 10× the agreement gate (SINS: rows flagged); the second agrees with it "
+            "(inertial frame): re-acquired, the rows before flagged"
         ),
         rs,
     )
