@@ -316,3 +316,26 @@ def test_process_memory_of_the_smoother_does_not_grow_with_gyro_samples(
                            capture_output=True, text=True, check=True)  # fmt: skip
         peaks.append(int(r.stdout.split()[-1]) / 1024)  # ru_maxrss is in KiB on Linux
     assert peaks[1] - peaks[0] < RSS_GROWTH_MB, peaks
+
+
+@pytest.mark.parametrize("method", ["sins", "mekf", "smoother"])
+def test_flags_set_after_the_fact_reach_the_streamed_rows(method: str) -> None:
+    # A misidentified start (the first 2 s of star samples one 20° rotation off): the re-acquisition
+    # from the good samples flags the rows before it — rows a stream has already completed. The
+    # streams hold their rows until the star tracker confirms them, so the streamed flags are the
+    # whole-array ones bit for bit, in one-row chunks around the re-acquisition too.
+    import fault_injection as fi
+
+    tel = simulate.simulate("agile", seed=1)  # not a seed whose quantized increments look saturated
+    f = fi.misidentified_start(tel, np.random.default_rng(11))
+    conf = EstimatorConfig(noise=noise_from_telemetry(tel))
+    whole = estimate.run(method, f.gyro, f.star, config=conf)
+    assert whole.quality is not None
+    start = whole.t < f.star.t[0] + fi.MISIDENTIFIED_S + 2.0
+    flagged = np.nonzero(~whole.quality & start)[0]
+    assert len(flagged) > 0, "the rows before the re-acquisition are flagged"
+    g_end = int(np.searchsorted(f.gyro.t, whole.t[flagged[-1]]))
+    cuts = [*range(1, 40), *range(max(g_end - 20, 41), g_end + 20), 3000, 7000]
+    stream = stream_for(method, f.gyro, f.star, conf)
+    assert_same_rows(feed(stream, f.gyro, f.star, cuts), whole, f"{method}, misidentified start")
+    assert stream.unflagged is None
