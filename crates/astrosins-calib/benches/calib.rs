@@ -5,10 +5,12 @@ use astrosins_calib::alignment::{self, AlignmentConfig};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
 fn bench(c: &mut Criterion) {
-    let tel = generate(&Motion::paper_like(0), &SensorSpec::paper(1));
+    let spec = SensorSpec::paper(1);
+    let tel = generate(&Motion::paper_like(0), &spec);
+    let noise = spec.rate_noise();
     let cfg = AlignmentConfig::default();
     let mut g = c.benchmark_group("calibration_240s");
-    g.bench_function("calibrate_both_estimators", |b| {
+    g.bench_function("calibrate_noise_weighted", |b| {
         b.iter(|| {
             alignment::calibrate(
                 black_box(&tel.gyro_t),
@@ -17,6 +19,21 @@ fn bench(c: &mut Criterion) {
                 black_box(&tel.star_q),
                 None,
                 &cfg,
+                Some(&noise),
+            )
+        });
+    });
+    let uniform = AlignmentConfig { weighting: alignment::Weighting::Uniform, ..cfg };
+    g.bench_function("calibrate_uniform", |b| {
+        b.iter(|| {
+            alignment::calibrate(
+                black_box(&tel.gyro_t),
+                black_box(&tel.gyro_dtheta_rad),
+                black_box(&tel.star_t),
+                black_box(&tel.star_q),
+                None,
+                &uniform,
+                None,
             )
         });
     });

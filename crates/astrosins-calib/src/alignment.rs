@@ -31,9 +31,12 @@
 // Small dense-matrix loops read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+pub mod banded;
+pub mod gls;
 pub mod joint;
 pub mod linalg;
 pub mod newey_west;
+pub mod noise_model;
 pub mod paper;
 pub mod rates;
 pub mod rigid;
@@ -42,10 +45,12 @@ pub mod synthetic;
 
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::math::{mat3, vec3, Mat3, Quat, Vec3, RAD_PER_DEG};
+pub use gls::{bias_knots, weighted_rigid_estimate, CramerRao, NoiseWeighting};
 pub use joint::{joint_estimate, JointEstimate};
+pub use noise_model::{residual_covariance, RateNoise};
 pub use paper::{paper_estimate, PaperEstimate};
 pub use rates::{extract_rates, gyro_attitude_at, window_rate};
-pub use rigid::{rigid_estimate, rigid_estimate_weighted, RigidEstimate};
+pub use rigid::{rigid_estimate, rigid_estimate_weighted, RigidEstimate, SigmaSource};
 pub use savgol::SavGol;
 use std::fmt;
 
@@ -85,6 +90,27 @@ pub enum GyroRate {
     IncrementMean,
 }
 
+/// How the rigid fit weighs its samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Weighting {
+    /// Every sample alike (uncertainty: Newey–West from the data).
+    Uniform,
+    /// By the local robust scale of the residuals ([`local_noise_weights`]; Newey–West).
+    Local,
+    /// By the noise model, each sample's own 3×3 covariance ([`NoiseWeighting::PerSample`]).
+    PerSample,
+    /// By the noise model with the correlation of the SG-differentiated noise (the default;
+    /// [`NoiseWeighting::Correlated`]). Needs a [`RateNoise`].
+    #[default]
+    Correlated,
+}
+
+/// Default knot spacing of the piecewise-linear bias of the weighted fit [s]. Measured
+/// (docs/accuracy-calibration.md): a constant bias leaves the agile scenario's bias random walk
+/// (0.002″/s/√s) in m̂ and Δ̂ (errors ≈ 1.9× their σ); knots every 60 s absorb it for ≈ 20 % more
+/// σ on the paper's constant bias.
+pub const BIAS_KNOT_SPACING_S: f64 = 60.0;
+
 /// Settings of the calibration.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AlignmentConfig {
@@ -103,10 +129,10 @@ pub struct AlignmentConfig {
     pub min_rate_spread_rad_s: f64,
     /// How the IB rates are formed (default: the same filter as the AS rates).
     pub gyro_rate: GyroRate,
-    /// Weight the rigid least squares by the local noise level ([`local_noise_weights`]). Off by
-    /// default: on the agile scenario (AS noise growing with the rate) it lowers the errors by
-    /// ≈15–20 %, on the paper's (uniform noise) the noisy weights cost ≈5 %.
-    pub noise_weighting: bool,
+    /// How the rigid fit weighs its samples (the default needs a noise model).
+    pub weighting: Weighting,
+    /// Knot spacing of the piecewise-linear bias of the noise-weighted fit [s]; 0 = constant.
+    pub bias_knot_spacing_s: f64,
 }
 
 impl Default for AlignmentConfig {
@@ -119,7 +145,8 @@ impl Default for AlignmentConfig {
             iterations: 10,
             min_rate_spread_rad_s: MIN_RATE_SPREAD_RAD_S,
             gyro_rate: GyroRate::SameFilter,
-            noise_weighting: false,
+            weighting: Weighting::Correlated,
+            bias_knot_spacing_s: BIAS_KNOT_SPACING_S,
         }
     }
 }
@@ -186,6 +213,9 @@ impl AlignmentConfig {
         }
         if self.iterations == 0 {
             return Err(CalibError::Config("iterations must be at least 1".into()));
+        }
+        if !(self.bias_knot_spacing_s >= 0.0 && self.bias_knot_spacing_s.is_finite()) {
+            return Err(CalibError::Config("bias knot spacing must be finite and ≥ 0 (0 = constant bias)".into()));
         }
         Ok(sg)
     }
@@ -398,8 +428,10 @@ pub fn screen_outliers(rates: &RateSeries, scale: f64, q_delta: &Quat, bias_rad_
 }
 
 /// Extracts the rates and runs the three estimators; screens outliers against the rigid fit
-/// ([`screen_outliers`]) and re-runs them on the clean samples. Input errors fail the whole call;
-/// an estimator that the data cannot support reports `CalibError::Unobservable` in its own slot.
+/// ([`screen_outliers`]) and re-runs them on the clean samples; then weighs the rigid fit as
+/// `cfg.weighting` says (the noise-model weightings need `noise`) and, with a noise model, adds the
+/// Cramér–Rao bound of the pass. Input errors fail the whole call; an estimator that the data cannot
+/// support reports `CalibError::Unobservable` in its own slot.
 pub fn calibrate(
     gyro_t: &[f64],
     dtheta_g_rad: &[Vec3],
@@ -407,7 +439,19 @@ pub fn calibrate(
     star_q: &[Quat],
     star_valid: Option<&[bool]>,
     cfg: &AlignmentConfig,
+    noise: Option<&RateNoise>,
 ) -> Result<CalibrationReport, CalibError> {
+    let model_weighting = match cfg.weighting {
+        Weighting::PerSample => Some(NoiseWeighting::PerSample),
+        Weighting::Correlated => Some(NoiseWeighting::Correlated),
+        Weighting::Uniform | Weighting::Local => None,
+    };
+    if model_weighting.is_some() && noise.is_none() {
+        return Err(CalibError::Config(format!("weighting {:?} needs a noise model", cfg.weighting)));
+    }
+    if let Some(nm) = noise {
+        nm.validate()?;
+    }
     let all_rates = extract_rates(gyro_t, dtheta_g_rad, star_t, star_q, star_valid, cfg)?;
     let run = |rates: &RateSeries| {
         let paper = paper_estimate(rates, cfg);
@@ -434,11 +478,22 @@ pub fn calibrate(
             rejected_t = rejected;
         }
     }
-    if cfg.noise_weighting {
-        if let Ok(r) = &rigid {
-            let (k, q, b) = (1.0 - r.calibration.scale_error, r.misalignment_quaternion, r.bias_rad_s);
-            let w = local_noise_weights(&rates, k, &q, &b);
-            rigid = rigid_estimate_weighted(&rates, cfg, (k, q, b), Some(&w));
+    if let Ok(r) = &rigid {
+        let init = (1.0 - r.calibration.scale_error, r.misalignment_quaternion, r.bias_rad_s);
+        match (cfg.weighting, model_weighting, noise) {
+            (Weighting::Local, _, _) => {
+                let w = local_noise_weights(&rates, init.0, &init.1, &init.2);
+                rigid = rigid_estimate_weighted(&rates, cfg, init, Some(&w));
+            }
+            (_, Some(mw), Some(nm)) => rigid = weighted_rigid_estimate(&rates, cfg, init, nm, mw),
+            _ => {}
+        }
+    }
+    // The bound of the pass beside an estimate that is not the noise-weighted one.
+    if let (Ok(r), Some(nm), None) = (&mut rigid, noise, model_weighting) {
+        let init = (1.0 - r.calibration.scale_error, r.misalignment_quaternion, r.bias_rad_s);
+        if let Ok(w) = weighted_rigid_estimate(&rates, cfg, init, nm, NoiseWeighting::Correlated) {
+            r.crb = w.crb;
         }
     }
     let observability = observability(&rates, cfg);

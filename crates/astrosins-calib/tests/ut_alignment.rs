@@ -29,6 +29,18 @@ const NOISE_FREE_DELTA_TOL_ARCSEC: f64 = 0.005;
 /// Noise-free bias recovery [″/s]: 1e-5″/s, 1e-5 of the bias.
 const NOISE_FREE_BIAS_TOL_ARCSEC_S: f64 = 1e-5;
 
+/// The calibration with the default settings and the paper sensors' noise model (the noise-free
+/// passes keep it: the weights do not matter there, the estimate must be exact).
+fn calibrate(tel: &synthetic::Telemetry, cfg: &AlignmentConfig) -> alignment::CalibrationReport {
+    calibrate_q(tel, &tel.star_q, cfg)
+}
+
+fn calibrate_q(tel: &synthetic::Telemetry, q: &[Quat], cfg: &AlignmentConfig) -> alignment::CalibrationReport {
+    let noise = SensorSpec::paper(0).rate_noise();
+    alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, q, None, cfg, Some(&noise))
+        .expect("valid input")
+}
+
 fn paper_like(seed: u64, noise_free: bool) -> (synthetic::Telemetry, SensorSpec) {
     let spec = if noise_free { SensorSpec::paper(seed).noise_free() } else { SensorSpec::paper(seed) };
     (synthetic::generate(&Motion::paper_like(seed), &spec), spec)
@@ -109,7 +121,8 @@ fn as_and_ib_rates_share_one_filter_and_are_time_aligned() {
     let rates =
         alignment::extract_rates(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg).expect("ok");
     assert_eq!(rates.t.len(), tel.star_t.len() - 2 * cfg.sg_half_window);
-    let s = cal.s_delta();
+    // S^Δ written out in the test's generator, not the core's (a transposed core matrix fails).
+    let s = synthetic::s_delta_rodrigues(cal.misalignment_rad);
     let k = 1.0 - cal.scale_error;
     let mut resid = vec![];
     let mut vdot = vec![];
@@ -158,11 +171,16 @@ fn noise_free_data_give_the_true_calibration() {
     let cfg = AlignmentConfig::default();
     for seed in [0, 3] {
         let (tel, spec) = paper_like(seed, true);
-        let rep = alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg)
-            .expect("valid input");
+        let rep = calibrate(&tel, &cfg);
         let p = rep.paper.as_ref().expect("observable");
         let j = rep.joint.as_ref().expect("observable");
-        for (name, cal, bias) in [("paper", p.calibration, p.bias_rad_s), ("joint", j.calibration, j.bias_rad_s)] {
+        let r = rep.rigid.as_ref().expect("observable");
+        assert_eq!(r.sigma_source, alignment::SigmaSource::NoiseModel);
+        for (name, cal, bias) in [
+            ("paper", p.calibration, p.bias_rad_s),
+            ("joint", j.calibration, j.bias_rad_s),
+            ("rigid (noise-weighted)", r.calibration, r.bias_rad_s),
+        ] {
             let dm = (cal.scale_error - spec.calibration.scale_error).abs();
             let dd = vec3::norm(vec3::sub(cal.misalignment_rad, spec.calibration.misalignment_rad)) * ARCSEC_PER_RAD;
             let db = vec3::norm(vec3::sub(bias, spec.bias_rad_s)) * ARCSEC_PER_RAD;
@@ -193,8 +211,7 @@ fn the_bias_is_not_contaminated_by_scale_and_misalignment() {
         ..SensorSpec::paper(7).noise_free()
     };
     let tel = synthetic::generate(&Motion::paper_like(2), &spec);
-    let rep =
-        alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg).expect("ok");
+    let rep = calibrate(&tel, &cfg);
     let p = rep.paper.expect("observable");
     assert!(p.iterations > 1 && p.bias_estimated);
     let db = vec3::norm(vec3::sub(p.bias_rad_s, spec.bias_rad_s)) * ARCSEC_PER_RAD;
@@ -214,8 +231,7 @@ fn single_axis_rotation_leaves_the_misalignment_about_it_unobservable() {
         let motion = Motion::single_axis(axis, 4.0);
         let spec = SensorSpec::paper(11 + axis as u64);
         let tel = synthetic::generate(&motion, &spec);
-        let rep = alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg)
-            .expect("valid input");
+        let rep = calibrate(&tel, &cfg);
         let Err(CalibError::Unobservable { params, .. }) = &rep.paper else {
             panic!("axis {axis}: paper estimator returned numbers: {:?}", rep.paper)
         };
@@ -246,6 +262,7 @@ fn too_little_rotation_is_unobservable() {
         &tel.star_q[..ns],
         None,
         &cfg,
+        Some(&SensorSpec::paper(0).rate_noise()),
     )
     .expect("valid input");
     assert!(rep.observability.fast_samples == 0);
@@ -257,8 +274,7 @@ fn too_little_rotation_is_unobservable() {
         synthetic::AngleProfile { base_rad_s: 0.0, wobble_rad_s: 0.0, period_s: 1.0, phase_rad: 0.0, bumps: vec![] };
     let motion = Motion { q0: Quat::IDENTITY, angles: [zero.clone(), zero.clone(), zero] };
     let tel = synthetic::generate(&motion, &still);
-    let rep =
-        alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg).expect("ok");
+    let rep = calibrate(&tel, &cfg);
     for r in [rep.paper.as_ref().err(), rep.joint.as_ref().err(), rep.rigid.as_ref().err()] {
         assert!(
             matches!(r, Some(CalibError::Unobservable { params, .. }) if params.contains(&Unobservable::ScaleError))
@@ -300,14 +316,13 @@ fn as_outliers_are_screened() {
     // estimate stays within 0.2″ and 0.5 ppm of the clean one, and the outliers' windows are dropped.
     let cfg = AlignmentConfig::default();
     let (tel, _) = paper_like(6, false);
-    let clean =
-        alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg).expect("ok");
+    let clean = calibrate(&tel, &cfg);
     assert!(clean.rejected_t.is_empty(), "clean data lost {} samples", clean.rejected_t.len());
     let mut q = tel.star_q.clone();
     for (k, axis) in [(300usize, [1.0, 0.0, 0.0]), (520, [0.0, 0.6, 0.8]), (700, [0.0, 0.0, -1.0])] {
         q[k] = q[k].mul(&Quat::from_rotvec(vec3::scale(axis, 30.0 * RAD_PER_ARCSEC)));
     }
-    let dirty = alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &q, None, &cfg).expect("ok");
+    let dirty = calibrate_q(&tel, &q, &cfg);
     assert!(dirty.rejected_t.len() >= 3, "rejected {:?}", dirty.rejected_t);
     for t in [tel.star_t[300], tel.star_t[520], tel.star_t[700]] {
         assert!(dirty.rejected_t.iter().any(|r| (r - t).abs() < 2.0), "outlier at {t} s kept");
@@ -333,8 +348,7 @@ fn gyro_rates_must_pass_through_the_same_filter() {
     let (tel, spec) = paper_like(2, true);
     let err = |gyro_rate| {
         let cfg = AlignmentConfig { gyro_rate, ..AlignmentConfig::default() };
-        let rep =
-            alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg).expect("ok");
+        let rep = calibrate(&tel, &cfg);
         let r = rep.rigid.expect("observable");
         let dd = vec3::norm(vec3::sub(r.calibration.misalignment_rad, spec.calibration.misalignment_rad));
         ((r.calibration.scale_error - spec.calibration.scale_error).abs(), dd * ARCSEC_PER_RAD)
@@ -347,11 +361,23 @@ fn gyro_rates_must_pass_through_the_same_filter() {
 }
 
 #[test]
-fn noise_weighting_recovers_noise_free_data_and_rejects_bad_weights() {
+fn local_and_per_sample_weighting_recover_noise_free_data_and_bad_weights_are_refused() {
     let (tel, spec) = paper_like(3, true);
-    let cfg = AlignmentConfig { noise_weighting: true, ..AlignmentConfig::default() };
-    let rep =
-        alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg).expect("ok");
+    for weighting in [alignment::Weighting::Local, alignment::Weighting::PerSample, alignment::Weighting::Uniform] {
+        let cfg = AlignmentConfig { weighting, ..AlignmentConfig::default() };
+        let r = calibrate(&tel, &cfg).rigid.expect("observable");
+        assert!((r.calibration.scale_error - spec.calibration.scale_error).abs() < NOISE_FREE_M_TOL, "{weighting:?}");
+        let dd = vec3::norm(vec3::sub(r.calibration.misalignment_rad, spec.calibration.misalignment_rad));
+        assert!(dd * ARCSEC_PER_RAD < NOISE_FREE_DELTA_TOL_ARCSEC, "{weighting:?}");
+        // With a noise model the bound of the pass is reported beside every weighting.
+        assert!(r.crb.is_some(), "{weighting:?}");
+    }
+    // The noise-model weightings need a model.
+    let cfg = AlignmentConfig::default();
+    let e = alignment::calibrate(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg, None);
+    assert!(matches!(&e, Err(CalibError::Config(s)) if s.contains("noise model")), "{e:?}");
+    let cfg = AlignmentConfig { weighting: alignment::Weighting::Local, ..AlignmentConfig::default() };
+    let rep = calibrate(&tel, &cfg);
     let r = rep.rigid.expect("observable");
     assert!((r.calibration.scale_error - spec.calibration.scale_error).abs() < NOISE_FREE_M_TOL);
     let dd = vec3::norm(vec3::sub(r.calibration.misalignment_rad, spec.calibration.misalignment_rad));

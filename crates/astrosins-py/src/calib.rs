@@ -5,7 +5,8 @@
 
 use crate::arrays::{check_cols, from_rows, row};
 use astrosins_calib::alignment::{
-    self, AlignmentConfig, CalibError, GyroRate, JointEstimate, PaperEstimate, RigidEstimate, Unobservable,
+    self, AlignmentConfig, CalibError, GyroRate, JointEstimate, PaperEstimate, RateNoise, RigidEstimate, SigmaSource,
+    Unobservable, Weighting,
 };
 use astrosins_core::math::{Quat, Vec3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
@@ -60,6 +61,10 @@ fn joint_dict<'py>(py: Python<'py>, j: &JointEstimate) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
+fn mat4<'py>(py: Python<'py>, m: &[[f64; 4]; 4]) -> Bound<'py, numpy::PyArray2<f64>> {
+    from_rows(m).into_pyarray(py)
+}
+
 fn rigid_dict<'py>(py: Python<'py>, j: &RigidEstimate) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("scale_error", j.calibration.scale_error)?;
@@ -69,12 +74,31 @@ fn rigid_dict<'py>(py: Python<'py>, j: &RigidEstimate) -> PyResult<Bound<'py, Py
     d.set_item("samples", j.samples)?;
     d.set_item("iterations", j.iterations)?;
     d.set_item("residual_rms_rad_s", vec_list(py, &j.residual_rms_rad_s)?)?;
+    d.set_item("covariance_m_delta", mat4(py, &j.covariance_m_delta))?;
     d.set_item("scale_error_sigma", j.scale_error_sigma)?;
     d.set_item("misalignment_sigma_rad", vec_list(py, &j.misalignment_sigma_rad)?)?;
     d.set_item("bias_sigma_rad_s", vec_list(py, &j.bias_sigma_rad_s)?)?;
-    d.set_item("scale_error_sigma_corr", j.scale_error_sigma_corr)?;
-    d.set_item("misalignment_sigma_corr_rad", vec_list(py, &j.misalignment_sigma_corr_rad)?)?;
-    d.set_item("bias_sigma_corr_rad_s", vec_list(py, &j.bias_sigma_corr_rad_s)?)?;
+    d.set_item(
+        "sigma_source",
+        match j.sigma_source {
+            SigmaSource::NoiseModel => "noise_model",
+            SigmaSource::NeweyWest => "newey_west",
+        },
+    )?;
+    d.set_item("scale_error_sigma_white", j.scale_error_sigma_white)?;
+    d.set_item("misalignment_sigma_white_rad", vec_list(py, &j.misalignment_sigma_white_rad)?)?;
+    d.set_item("bias_knots_t_s", PyList::new(py, j.bias_knots_t_s.iter().copied())?)?;
+    d.set_item("bias_knots_rad_s", from_rows(&j.bias_knots_rad_s).into_pyarray(py))?;
+    d.set_item("noise_chi2_per_dof", j.noise_chi2_per_dof)?;
+    match &j.crb {
+        Some(c) => {
+            let crb = PyDict::new(py);
+            crb.set_item("constant_bias", mat4(py, &c.constant_bias))?;
+            crb.set_item("knot_bias", mat4(py, &c.knot_bias))?;
+            d.set_item("crb", crb)?;
+        }
+        None => d.set_item("crb", py.None())?,
+    }
     Ok(d)
 }
 
@@ -95,13 +119,17 @@ fn error_dict<'py>(py: Python<'py>, e: &CalibError) -> PyResult<Bound<'py, PyDic
 ///
 /// gyro_t (N,), gyro_dtheta (N, 3) increments [rad] in gyro axes over (t − Tq, t];
 /// star_t (K,), star_q (K, 4) scalar-first body quaternions; star_valid (K,) optional (nonzero =
-/// usable). Returns a dict with "rates", "observability", "paper", "joint" and "rigid"; an estimator the
-/// data cannot support holds {"error", "unobservable"} instead of numbers. Bad input or settings
-/// raise ValueError.
+/// usable). `weighting`: "uniform", "local", "per_sample" or "correlated" (the last two need the noise
+/// model: `star_cov_rad2` (3, 3) body axes at zero rate, `star_rate_gain_s_per_rad`,
+/// `gyro_arw2_rad2_s`, `gyro_quant2_rad2`); given with another weighting, the noise model adds the
+/// Cramér–Rao bound. Returns a dict with "rates", "observability", "paper", "joint" and "rigid"; an
+/// estimator the data cannot support holds {"error", "unobservable"} instead of numbers. Bad input
+/// or settings raise ValueError.
 #[pyfunction]
 #[pyo3(signature = (gyro_t, gyro_dtheta, star_t, star_q, star_valid=None, *, sg_half_window=6, sg_order=5,
     min_rate_rad_s=None, bias_max_rate_rad_s=None, iterations=10, min_rate_spread_rad_s=None,
-    gyro_rate="same_filter", noise_weighting=false))]
+    gyro_rate="same_filter", weighting="uniform", bias_knot_spacing_s=None, star_cov_rad2=None,
+    star_rate_gain_s_per_rad=0.0, gyro_arw2_rad2_s=0.0, gyro_quant2_rad2=0.0))]
 #[allow(clippy::too_many_arguments)]
 fn calibrate_gyro<'py>(
     py: Python<'py>,
@@ -117,7 +145,12 @@ fn calibrate_gyro<'py>(
     iterations: usize,
     min_rate_spread_rad_s: Option<f64>,
     gyro_rate: &str,
-    noise_weighting: bool,
+    weighting: &str,
+    bias_knot_spacing_s: Option<f64>,
+    star_cov_rad2: Option<PyReadonlyArray2<'py, f64>>,
+    star_rate_gain_s_per_rad: f64,
+    gyro_arw2_rad2_s: f64,
+    gyro_quant2_rad2: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = AlignmentConfig::default();
     let gyro_rate = match gyro_rate {
@@ -129,6 +162,35 @@ fn calibrate_gyro<'py>(
             )))
         }
     };
+    let weighting = match weighting {
+        "uniform" => Weighting::Uniform,
+        "local" => Weighting::Local,
+        "per_sample" => Weighting::PerSample,
+        "correlated" => Weighting::Correlated,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "weighting: {other:?} (choose \"uniform\", \"local\", \"per_sample\" or \"correlated\")"
+            )))
+        }
+    };
+    let noise = match star_cov_rad2 {
+        Some(c) => {
+            let c = c.as_array();
+            if c.shape() != [3, 3] {
+                return Err(PyValueError::new_err(format!(
+                    "star_cov_rad2: expected shape (3, 3), got {:?}",
+                    c.shape()
+                )));
+            }
+            Some(RateNoise {
+                star_cov_rad2: std::array::from_fn(|i| std::array::from_fn(|j| c[[i, j]])),
+                star_rate_gain_s_per_rad,
+                gyro_arw2_rad2_s,
+                gyro_quant2_rad2,
+            })
+        }
+        None => None,
+    };
     let cfg = AlignmentConfig {
         sg_half_window,
         sg_order,
@@ -137,7 +199,8 @@ fn calibrate_gyro<'py>(
         iterations,
         min_rate_spread_rad_s: min_rate_spread_rad_s.unwrap_or(d.min_rate_spread_rad_s),
         gyro_rate,
-        noise_weighting,
+        weighting,
+        bias_knot_spacing_s: bias_knot_spacing_s.unwrap_or(d.bias_knot_spacing_s),
     };
     let gt = gyro_t.as_slice().map_err(|e| PyValueError::new_err(format!("gyro_t: {e}")))?.to_vec();
     let gd = gyro_dtheta.as_array();
@@ -149,7 +212,7 @@ fn calibrate_gyro<'py>(
     let sq: Vec<Quat> = (0..sq.nrows()).map(|i| Quat(row::<4>(&sq, i))).collect();
     let sv: Option<Vec<bool>> = star_valid.map(|v| v.as_array().iter().map(|x| *x != 0.0).collect());
     let report = py
-        .detach(|| alignment::calibrate(&gt, &gd, &st, &sq, sv.as_deref(), &cfg))
+        .detach(|| alignment::calibrate(&gt, &gd, &st, &sq, sv.as_deref(), &cfg, noise.as_ref()))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
 
     let out = PyDict::new(py);
@@ -204,6 +267,7 @@ fn calibrate_gyro<'py>(
             ("bias_max_rate_rad_s", cfg.bias_max_rate_rad_s),
             ("iterations", cfg.iterations as f64),
             ("min_rate_spread_rad_s", cfg.min_rate_spread_rad_s),
+            ("bias_knot_spacing_s", cfg.bias_knot_spacing_s),
         ]
         .into_iter()
         .collect::<std::collections::HashMap<_, _>>(),

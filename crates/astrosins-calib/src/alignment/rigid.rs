@@ -8,8 +8,10 @@
 //! Linearisation of the prediction `k S v` (k = 1 − m, v = ω̂^a − b) with the update
 //! `S_new = S C(δ)ᵀ ≈ S (I − [δ×])`, i.e. `Λ^Δ_new = exp(δ) ∘ Λ^Δ`: `∂/∂k = S v`,
 //! `∂/∂δ = k S [v×]`, `∂/∂b = −k S`.
-//! Uncertainties: white `s² N⁻¹` and the Newey–West sandwich (Bartlett weights, lags ≤ 4h).
+//! Uncertainties (no noise model): the Newey–West sandwich (Bartlett weights, lags ≤ 4h), reported,
+//! and the white `s² N⁻¹` for comparison. With a noise model the fit is [`super::gls`].
 
+use super::gls::CramerRao;
 use super::newey_west::bartlett_pairs;
 use super::{linalg, observability, unobservable_err, AlignmentConfig, CalibError, RateSeries};
 use astrosins_core::calibration::GyroCalibration;
@@ -20,25 +22,46 @@ const GN_MAX_ITER: usize = 10;
 /// Stop when the parameter step is below this (rad, dimensionless, rad/s alike: all ≪ 1e-12).
 const GN_STEP_TOL: f64 = 1e-13;
 
+/// Where the reported uncertainty of a rigid estimate comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SigmaSource {
+    /// The sensors' noise model propagated through the fit ([`super::gls`]): consistent with the
+    /// errors when the model holds (docs/accuracy-calibration.md).
+    NoiseModel,
+    /// The data alone: a Newey–West sandwich (Bartlett weights, lags ≤ 4h); conservative (the
+    /// differentiated noise is negatively correlated and the weights shrink the negative lags).
+    NeweyWest,
+}
+
 /// The rigid joint estimate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigidEstimate {
     pub calibration: GyroCalibration,
     pub misalignment_quaternion: Quat,
-    /// b̂ [rad/s], A axes.
+    /// b̂ [rad/s], A axes (the mean over the pass when the bias is piecewise linear).
     pub bias_rad_s: Vec3,
     pub samples: usize,
     pub iterations: usize,
     /// Residual RMS per gyro axis [rad/s].
     pub residual_rms_rad_s: Vec3,
-    /// White-noise 1σ (s² N⁻¹) of m, Δ [rad], b [rad/s].
+    /// The reported covariance of (m, Δx, Δy, Δz) [1, rad²] and the reported 1σ of m, Δ [rad] and
+    /// b̂ [rad/s] (see `sigma_source`).
+    pub covariance_m_delta: [[f64; 4]; 4],
     pub scale_error_sigma: f64,
     pub misalignment_sigma_rad: Vec3,
     pub bias_sigma_rad_s: Vec3,
-    /// Newey–West sandwich 1σ (window-correlated residuals).
-    pub scale_error_sigma_corr: f64,
-    pub misalignment_sigma_corr_rad: Vec3,
-    pub bias_sigma_corr_rad_s: Vec3,
+    pub sigma_source: SigmaSource,
+    /// White-noise 1σ (s² N⁻¹, every sample independent), for comparison only.
+    pub scale_error_sigma_white: f64,
+    pub misalignment_sigma_white_rad: Vec3,
+    /// The bias model: knot times [s] and values [rad/s] (one knot: a constant bias).
+    pub bias_knots_t_s: Vec<f64>,
+    pub bias_knots_rad_s: Vec<Vec3>,
+    /// χ² per degree of freedom of the residuals whitened with the noise model (≈ 1 when the
+    /// model holds); `None` without a model.
+    pub noise_chi2_per_dof: Option<f64>,
+    /// The Cramér–Rao bound of the pass under the noise model; `None` without a model.
+    pub crb: Option<CramerRao>,
 }
 
 /// Rows of the 3×7 Jacobian at one sample and the residual.
@@ -150,14 +173,22 @@ pub fn rigid_estimate_weighted(
     // Only the diagonal of N⁻¹ mid N⁻¹ is needed: with h_k = N⁻¹ g_k it is Σ w h_k[p] h_l[p].
     let hk: Vec<[f64; 7]> =
         gk.iter().map(|g| std::array::from_fn(|p| (0..7).map(|a| nm_inv[p][a] * g[a]).sum::<f64>())).collect();
-    let mut hac_diag = [0.0_f64; 7];
+    // The (m, Δ) block in full and the bias variances.
+    let mut hac = [[0.0_f64; 7]; 7];
     bartlett_pairs(&rates.t, rates.to_s, lag_max, |pw| {
         for p in 0..7 {
-            hac_diag[p] += pw.weight * hk[pw.k][p] * hk[pw.l][p];
+            for c in 0..7 {
+                if p == c || (p < 4 && c < 4) {
+                    hac[p][c] += 0.5 * pw.weight * (hk[pw.k][p] * hk[pw.l][c] + hk[pw.l][p] * hk[pw.k][c]);
+                }
+            }
         }
     });
     let sd_w = |p: usize| (s2 * nm_inv[p][p]).max(0.0).sqrt();
-    let sd_h = |p: usize| hac_diag[p].max(0.0).sqrt();
+    let sd_h = |p: usize| hac[p][p].max(0.0).sqrt();
+    // (k, δ) → (m, Δ): m = 1 − k flips the sign of row and column 0.
+    let sign = |i: usize| if i == 0 { -1.0 } else { 1.0 };
+    let covariance_m_delta = std::array::from_fn(|i| std::array::from_fn(|j| sign(i) * sign(j) * hac[i][j]));
     let q = q.canonical();
     Ok(RigidEstimate {
         calibration: GyroCalibration { scale_error: 1.0 - k, misalignment_rad: q.to_rotvec() },
@@ -166,11 +197,16 @@ pub fn rigid_estimate_weighted(
         samples: n,
         iterations,
         residual_rms_rad_s: res2.map(|x| (x / n as f64).sqrt()),
-        scale_error_sigma: sd_w(0),
-        misalignment_sigma_rad: [sd_w(1), sd_w(2), sd_w(3)],
-        bias_sigma_rad_s: [sd_w(4), sd_w(5), sd_w(6)],
-        scale_error_sigma_corr: sd_h(0),
-        misalignment_sigma_corr_rad: [sd_h(1), sd_h(2), sd_h(3)],
-        bias_sigma_corr_rad_s: [sd_h(4), sd_h(5), sd_h(6)],
+        covariance_m_delta,
+        scale_error_sigma: sd_h(0),
+        misalignment_sigma_rad: [sd_h(1), sd_h(2), sd_h(3)],
+        bias_sigma_rad_s: [sd_h(4), sd_h(5), sd_h(6)],
+        sigma_source: SigmaSource::NeweyWest,
+        scale_error_sigma_white: sd_w(0),
+        misalignment_sigma_white_rad: [sd_w(1), sd_w(2), sd_w(3)],
+        bias_knots_t_s: vec![rates.t.first().copied().unwrap_or(0.0)],
+        bias_knots_rad_s: vec![b],
+        noise_chi2_per_dof: None,
+        crb: None,
     })
 }

@@ -8,10 +8,33 @@
 //! Sensors (paper eq. 1): `ω^g_m = (1 − m) S^Δ (ω − b^g)`, increments over `(t − Tq, t]` by
 //! 4-point Gauss–Legendre quadrature on two halves of each interval (exact to degree 7 per half),
 //! plus white noise per increment; AS quaternions `Λ_m = Λ ∘ exp(n)`, n white per axis.
+//! S^Δ is built here by Rodrigues' formula element by element ([`s_delta_rodrigues`]), not with
+//! the core's `GyroCalibration::s_delta` or `Quat::to_dcm` that the estimators use: a transposed
+//! matrix or a sign error there does not cancel against the data.
 
+use super::noise_model::RateNoise;
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::math::{mat3, vec3, Quat, Vec3, RAD_PER_ARCSEC, RAD_PER_DEG};
+use astrosins_core::math::{mat3, vec3, Mat3, Quat, Vec3, RAD_PER_ARCSEC, RAD_PER_DEG};
 use std::f64::consts::PI;
+
+/// `S^Δ = C(Λ^Δ)ᵀ` of the rotation vector Δ = θ e by Rodrigues' formula, written out:
+/// `C = I + sin θ [e×] + (1 − cos θ)[e×]²` (Shuster 1993, J. Astronaut. Sci. 41(4), eq. 97 with
+/// `v_I = C v_B`), so `S^Δ = I − sin θ [e×] + (1 − cos θ)[e×]²` ≈ `I − [Δ×]` (paper eq. 1).
+#[must_use]
+pub fn s_delta_rodrigues(delta_rad: Vec3) -> Mat3 {
+    let theta = (delta_rad[0] * delta_rad[0] + delta_rad[1] * delta_rad[1] + delta_rad[2] * delta_rad[2]).sqrt();
+    if theta == 0.0 {
+        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    }
+    let [x, y, z] = delta_rad.map(|c| c / theta);
+    let (s, c1) = (theta.sin(), 1.0 - theta.cos());
+    // [e×]² = e eᵀ − I.
+    [
+        [1.0 + c1 * (x * x - 1.0), s * z + c1 * x * y, -s * y + c1 * x * z],
+        [-s * z + c1 * x * y, 1.0 + c1 * (y * y - 1.0), s * x + c1 * y * z],
+        [s * y + c1 * x * z, -s * x + c1 * y * z, 1.0 + c1 * (z * z - 1.0)],
+    ]
+}
 
 /// A `sin⁴` bump of an angle rate: `amp · sin⁴(π (t − t0)/(t1 − t0))` on `[t0, t1]`, zero outside.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -186,6 +209,19 @@ impl SensorSpec {
     pub fn noise_free(self) -> Self {
         Self { gyro_noise_rad: 0.0, star_noise_rad: 0.0, ..self }
     }
+
+    /// The noise of these sensors as the calibration's noise model (isotropic AS noise, no rate
+    /// growth; the per-increment gyro noise as angle random walk N² = σ²/Tq).
+    #[must_use]
+    pub fn rate_noise(&self) -> RateNoise {
+        let v = self.star_noise_rad * self.star_noise_rad;
+        RateNoise {
+            star_cov_rad2: [[v, 0.0, 0.0], [0.0, v, 0.0], [0.0, 0.0, v]],
+            star_rate_gain_s_per_rad: 0.0,
+            gyro_arw2_rad2_s: self.gyro_noise_rad * self.gyro_noise_rad / self.tq_s,
+            gyro_quant2_rad2: 0.0,
+        }
+    }
 }
 
 /// Synthetic telemetry: gyro rows (t, increment in gyro axes) and AS rows (t, quaternion).
@@ -252,7 +288,7 @@ const GL4: [(f64, f64); 4] = [
 /// Generates the telemetry of `motion` with the sensors of `spec`.
 #[must_use]
 pub fn generate(motion: &Motion, spec: &SensorSpec) -> Telemetry {
-    let s_delta = spec.calibration.s_delta();
+    let s_delta = s_delta_rodrigues(spec.calibration.misalignment_rad);
     let k = 1.0 - spec.calibration.scale_error;
     let measured = |t: f64| vec3::scale(mat3::mul_vec(&s_delta, vec3::sub(motion.rate(t), spec.bias_rad_s)), k);
     let n = (spec.duration_s / spec.tq_s).round() as usize;
