@@ -185,10 +185,10 @@ def test_noisy_recovery_is_within_the_reported_uncertainty():
             star_noise=0.33 * RAD_PER_ARCSEC, seed=seed,
         )  # fmt: skip
         cal = cm.calibrate(gyro, star, method=method)
-        s = cal.stats[method]
-        assert abs(cal.scale_error - TRUE_M) < 4 * s["scale_error_sigma_corr"] + 1e-7
+        s = cal.stats  # the reported 1σ: rigid from the learned noise, joint and paper Newey–West
+        assert abs(cal.scale_error - TRUE_M) < 4 * s["scale_error_sigma"] + 1e-7
         err = np.abs(np.asarray(cal.misalignment_rad) - TRUE_DELTA)
-        assert np.all(err < 4 * np.asarray(s["misalignment_sigma_corr_rad"]) + 0.01 * RAD_PER_ARCSEC)
+        assert np.all(err < 4 * np.asarray(s["misalignment_sigma_rad"]) + 0.01 * RAD_PER_ARCSEC)
 
 
 def test_single_axis_rotation_is_reported_unobservable():

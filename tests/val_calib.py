@@ -86,7 +86,7 @@ def test_another_parameter_set():
             cal = cm.calibrate(tel.gyro, tel.star, method=method)
             dm, dd = _errors(tel, {"scale_error": cal.scale_error, "misalignment_rad": cal.misalignment_rad})
             assert abs(dm) <= GOAL_M, f"seed {seed} {method}: {dm * 1e6:.2f} ppm"
-            sig = np.asarray(cal.stats["misalignment_sigma_corr_rad"]) / RAD_PER_ARCSEC
+            sig = np.asarray(cal.stats["misalignment_sigma_rad"]) / RAD_PER_ARCSEC
             assert np.all(np.abs(dd) <= CONSISTENCY_SIGMAS * sig), f"seed {seed} {method}: {dd} vs σ {sig}"
         # The bias comes out too (the paper's estimate, from the routes, alternated with m and Δ).
         b = np.asarray(cal.stats["paper"]["bias_rad_s"]) / RAD_PER_ARCSEC

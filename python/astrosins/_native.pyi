@@ -147,7 +147,13 @@ def calibrate_gyro(
     iterations: int = 10,
     min_rate_spread_rad_s: float | None = None,
     gyro_rate: str = "same_filter",
-    noise_weighting: bool = False,
+    weighting: str = "uniform",
+    bias_knot_spacing_s: float | None = None,
+    star_cov_rad2: NDArray[np.float64] | None = None,
+    star_rate_gain_s_per_rad: float = 0.0,
+    gyro_arw2_rad2_s: float = 0.0,
+    gyro_quant2_rad2: float = 0.0,
+    gyro_rrw2_rad2_s3: float | None = None,
 ) -> dict[str, Any]: ...
 def quest_solve(
     weights: NDArray[np.float64], body: NDArray[np.float64], reference: NDArray[np.float64]

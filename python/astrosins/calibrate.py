@@ -15,9 +15,12 @@ smoothing and differentiation; inverse MRP kinematics). Two estimators run side 
   ``c = −M b^g``, with 1σ uncertainties (white-noise LS covariance scaled by the residual variance,
   and a Newey–West sandwich allowing for the filter-window correlation); m and Δ from the polar
   decomposition of M, whose non-orthogonal part is reported;
-* ``"rigid"`` (default): the same least squares with M constrained to ``(1 − m) S^Δ`` (7 unknowns
-  m, Δ, b, Gauss–Newton from the paper's estimate). With an anisotropic rate spread the linear
-  estimator's five non-orthogonal degrees of freedom make it noisier (docs/accuracy-calibration.md).
+* ``"rigid"`` (default): the same least squares with M constrained to ``(1 − m) S^Δ`` (m, Δ and a
+  piecewise-linear bias, Gauss–Newton from the paper's estimate), weighted by the sensor noise learned
+  from the same telemetry (:mod:`astrosins.characterize`; or given, :class:`RateNoiseModel`) with the
+  correlation of the SG-differentiated noise; its 1σ and ``covariance_m_delta`` come from that model,
+  and ``crb`` is the Cramér–Rao bound of the pass (docs/calibration.md). With an anisotropic rate
+  spread the linear estimator's five non-orthogonal degrees of freedom make it noisier.
 
 When the data cannot determine the calibration :class:`CalibrationUnobservable` is raised, naming
 the parameters. The JSON file (DESIGN.md §3) holds ``scale_error``, ``misalignment_rad``,
@@ -35,14 +38,20 @@ from typing import Any
 import numpy as np
 
 from astrosins import _native, attitude
+from astrosins.calibrate_noise import RateNoiseModel
 from astrosins.io import TelemetryError, atomic_path, check_input_file, read_text
-from astrosins.telemetry import Calibration, GyroData, StarData
+from astrosins.telemetry import Calibration, GyroData, SensorNoise, StarData
 from astrosins.units import ARCSEC_PER_RAD, RAD_PER_DEG
 from astrosins.validate import checked_inputs
 
 # "rigid" (the default) is the joint least squares of (m, Δ, b) of eq. (1); "joint" the linear least
 # squares of M = (1 − m)S^Δ and c = −M b; "paper" the modulus ratio and QUEST of §8.
 METHODS = ("rigid", "joint", "paper")
+# How the rigid fit weighs its samples: "correlated" (the default: the learned noise with the
+# correlation of the SG-differentiated rates), "per_sample" (each sample's own variance), "local"
+# (the local robust scale of the residuals), "uniform".
+WEIGHTINGS = ("correlated", "per_sample", "local", "uniform")
+MODEL_WEIGHTINGS = ("correlated", "per_sample")
 FORMAT = "astrosins-calibration/1"
 # A calibration file is refused beyond these: the gyros and star trackers astrosins is for (FOG, RLG
 # or HRG units of an Earth-observation satellite) have scale errors of 1e-5..1e-3 and mounting
@@ -79,7 +88,8 @@ class CalibrationConfig:
     iterations: int = 10
     min_rate_spread_deg_s: float = 0.05
     gyro_rate: str = "same_filter"
-    noise_weighting: bool = False
+    weighting: str = "correlated"
+    bias_knot_spacing_s: float = 10.0
 
 
 class CalibrationUnobservable(ValueError):
@@ -142,13 +152,9 @@ def _check_no_gap(gyro: GyroData) -> None:
         )
 
 
-def calibrate_report(gyro: GyroData, star: StarData, config: CalibrationConfig | None = None) -> dict[str, Any]:
-    """Both estimators, the rate series and the observability analysis as the native dicts
-    (``rates``, ``observability``, ``paper``, ``joint``, ``config``). Bad input raises ValueError."""
-    gyro, star, _ = checked_inputs(gyro, star)
-    cfg = config or CalibrationConfig()
-    _single_stream(star)
-    _check_no_gap(gyro)
+def _native_report(
+    gyro: GyroData, star: StarData, cfg: CalibrationConfig, weighting: str, noise: RateNoiseModel | None
+):
     return _native.calibrate_gyro(
         np.ascontiguousarray(gyro.t, dtype=np.float64),
         np.ascontiguousarray(gyro.dtheta, dtype=np.float64),
@@ -162,8 +168,40 @@ def calibrate_report(gyro: GyroData, star: StarData, config: CalibrationConfig |
         iterations=cfg.iterations,
         min_rate_spread_rad_s=cfg.min_rate_spread_deg_s * RAD_PER_DEG,
         gyro_rate=cfg.gyro_rate,
-        noise_weighting=cfg.noise_weighting,
+        weighting=weighting,
+        bias_knot_spacing_s=cfg.bias_knot_spacing_s,
+        **(noise.native_kwargs() if noise is not None else {}),
     )
+
+
+def calibrate_report(
+    gyro: GyroData,
+    star: StarData,
+    config: CalibrationConfig | None = None,
+    noise: RateNoiseModel | SensorNoise | None = None,
+) -> dict[str, Any]:
+    """The three estimators, the rate series and the observability analysis as the native dicts
+    (``rates``, ``observability``, ``paper``, ``joint``, ``rigid``, ``config``) and ``noise`` (the
+    :class:`RateNoiseModel` used, or None). The noise-model weightings learn the noise from the same
+    telemetry unless ``noise`` is given (a first, uniformly weighted fit calibrates the gyro for it);
+    with another weighting a given ``noise`` adds the Cramér–Rao bound. Bad input raises ValueError."""
+    gyro, star, _ = checked_inputs(gyro, star)
+    cfg = config or CalibrationConfig()
+    if cfg.weighting not in WEIGHTINGS:
+        raise ValueError(f"unknown weighting {cfg.weighting!r} (choose from {', '.join(WEIGHTINGS)})")
+    _single_stream(star)
+    _check_no_gap(gyro)
+    model = RateNoiseModel.from_sensor_noise(noise) if isinstance(noise, SensorNoise) else noise
+    if model is None and cfg.weighting in MODEL_WEIGHTINGS:
+        first = _native_report(gyro, star, cfg, "uniform", None)
+        r = first["rigid"]
+        if "error" in r:
+            first["noise"] = None
+            return first
+        model = RateNoiseModel.learned(gyro, star, Calibration(float(r["scale_error"]), tuple(r["misalignment_rad"])))
+    rep = _native_report(gyro, star, cfg, cfg.weighting, model)
+    rep["noise"] = None if model is None else asdict(model)
+    return rep
 
 
 def calibrate(
@@ -172,21 +210,24 @@ def calibrate(
     *,
     method: str = "rigid",
     config: CalibrationConfig | None = None,
+    noise: RateNoiseModel | SensorNoise | None = None,
 ) -> Calibration:
     """Estimates m and Δ from gyro increments and AS quaternions.
 
     ``method``: ``"rigid"`` (joint least squares of m, Δ, b; the default), ``"joint"`` (linear least
-    squares of M and c) or ``"paper"`` (modulus ratio and QUEST). ``stats`` of the result hold:
-    ``method``, ``sample_count``, ``residual_rms_rad_s``, ``scale_error_sigma``,
-    ``misalignment_sigma_rad`` (white-noise 1σ) and their window-correlated ``_corr`` versions,
-    ``bias_rad_s``, ``paper``, ``joint`` and ``rigid`` (each estimator's full result, or
-    its ``error``), ``observability``, ``config``, ``outliers_rejected`` and ``outlier_times_s``
-    (rate samples dropped by the screening). Raises :class:`CalibrationUnobservable` when the
-    chosen estimator cannot be determined from the data."""
+    squares of M and c) or ``"paper"`` (modulus ratio and QUEST); ``noise``: the sensor noise for the
+    weighting (default: learned from the same telemetry). ``stats`` of the result hold: ``method``,
+    ``sample_count``, ``residual_rms_rad_s``, ``scale_error_sigma``, ``misalignment_sigma_rad`` (the
+    reported 1σ: rigid, from the noise model, ``sigma_source``; paper and joint, Newey–West),
+    ``covariance_m_delta`` (rigid: of m, Δx, Δy, Δz), ``crb`` (the Cramér–Rao bound of the pass, 1σ),
+    ``noise`` (the model used), ``bias_rad_s``, ``paper``, ``joint`` and ``rigid`` (each estimator's
+    full result, or its ``error``), ``observability``, ``config``, ``outliers_rejected`` and
+    ``outlier_times_s`` (rate samples dropped by the screening). Raises
+    :class:`CalibrationUnobservable` when the chosen estimator cannot be determined from the data."""
     if method not in METHODS:
         raise ValueError(f"unknown calibration method {method!r} (choose from {', '.join(METHODS)})")
     cfg = config or CalibrationConfig()
-    rep = calibrate_report(gyro, star, cfg)
+    rep = calibrate_report(gyro, star, cfg, noise)
     chosen = rep[method]
     if "error" in chosen:
         raise CalibrationUnobservable(method, list(chosen.get("unobservable", [])), str(chosen["error"]))
@@ -198,12 +239,20 @@ def calibrate(
         "misalignment_sigma_rad": list(chosen["misalignment_sigma_rad"]),
         "bias_rad_s": list(chosen["bias_rad_s"]),
     }
-    stats["scale_error_sigma_corr"] = float(chosen["scale_error_sigma_corr"])
-    stats["misalignment_sigma_corr_rad"] = list(chosen["misalignment_sigma_corr_rad"])
+    if "scale_error_sigma_corr" in chosen:  # paper, joint: the Newey–West figures are the reported ones
+        stats["scale_error_sigma"] = float(chosen["scale_error_sigma_corr"])
+        stats["misalignment_sigma_rad"] = list(chosen["misalignment_sigma_corr_rad"])
     if method in ("joint", "rigid"):
         stats["bias_sigma_rad_s"] = list(chosen["bias_sigma_rad_s"])
     if method == "joint":
         stats["nonorthogonal_max"] = float(chosen["nonorthogonal_max"])
+    if method == "rigid":
+        stats["sigma_source"] = chosen["sigma_source"]
+        stats["covariance_m_delta"] = _jsonable(chosen["covariance_m_delta"])
+        stats["noise_chi2_per_dof"] = chosen["noise_chi2_per_dof"]
+        stats["bias_rrw_rad_s_rt_s"] = chosen["bias_rrw_rad_s_rt_s"]
+    stats["crb"] = crb_sigmas(rep["rigid"])
+    stats["noise"] = _jsonable(rep["noise"])
     for m in METHODS:
         stats[m] = _jsonable(rep[m])
     stats["observability"] = _jsonable(rep["observability"])
@@ -212,6 +261,19 @@ def calibrate(
     stats["outlier_times_s"] = [float(t) for t in rep["rates"]["rejected_t"]]
     d = chosen["misalignment_rad"]
     return Calibration(float(chosen["scale_error"]), (float(d[0]), float(d[1]), float(d[2])), stats)
+
+
+def crb_sigmas(rigid: dict[str, Any]) -> dict[str, Any] | None:
+    """The Cramér–Rao bound of the pass as 1σ: ``{"constant_bias" | "bias_random_walk": {"scale_error",
+    "misalignment_rad"}}`` (None without a noise model)."""
+    crb = rigid.get("crb")
+    if not crb:
+        return None
+    out: dict[str, Any] = {}
+    for key in ("constant_bias", "bias_random_walk"):
+        sd = np.sqrt(np.maximum(np.diag(np.asarray(crb[key], dtype=np.float64)), 0.0))
+        out[key] = {"scale_error": float(sd[0]), "misalignment_rad": [float(x) for x in sd[1:4]]}
+    return out
 
 
 def misalignment_quaternion(cal: Calibration) -> np.ndarray:

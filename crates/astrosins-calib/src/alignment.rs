@@ -32,6 +32,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod banded;
+pub mod bias_walk;
 pub mod gls;
 pub mod joint;
 pub mod linalg;
@@ -45,7 +46,8 @@ pub mod synthetic;
 
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::math::{mat3, vec3, Mat3, Quat, Vec3, RAD_PER_DEG};
-pub use gls::{bias_knots, weighted_rigid_estimate, CramerRao, NoiseWeighting};
+pub use bias_walk::bias_knots;
+pub use gls::{weighted_rigid_estimate, CramerRao, NoiseWeighting};
 pub use joint::{joint_estimate, JointEstimate};
 pub use noise_model::{residual_covariance, RateNoise};
 pub use paper::{paper_estimate, PaperEstimate};
@@ -105,11 +107,8 @@ pub enum Weighting {
     Correlated,
 }
 
-/// Default knot spacing of the piecewise-linear bias of the weighted fit [s]. Measured
-/// (docs/accuracy-calibration.md): a constant bias leaves the agile scenario's bias random walk
-/// (0.002″/s/√s) in m̂ and Δ̂ (errors ≈ 1.9× their σ); knots every 60 s absorb it for ≈ 20 % more
-/// σ on the paper's constant bias.
-pub const BIAS_KNOT_SPACING_S: f64 = 60.0;
+/// Default knot spacing of the bias random walk of the weighted fit [s] ([`bias_walk`]).
+pub const BIAS_KNOT_SPACING_S: f64 = bias_walk::DEFAULT_KNOT_SPACING_S;
 
 /// Settings of the calibration.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -131,7 +130,7 @@ pub struct AlignmentConfig {
     pub gyro_rate: GyroRate,
     /// How the rigid fit weighs its samples (the default needs a noise model).
     pub weighting: Weighting,
-    /// Knot spacing of the piecewise-linear bias of the noise-weighted fit [s]; 0 = constant.
+    /// Knot spacing of the bias random walk of the noise-weighted fit [s]; 0 = a constant bias.
     pub bias_knot_spacing_s: f64,
 }
 

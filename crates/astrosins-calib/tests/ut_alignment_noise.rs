@@ -5,7 +5,7 @@
 use astrosins_calib::alignment::synthetic::{self, AngleProfile, Motion, SensorSpec};
 use astrosins_calib::alignment::{self, AlignmentConfig, RateNoise};
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::math::{mat3, Quat, RAD_PER_ARCSEC};
+use astrosins_core::math::{mat3, Quat, RAD_PER_ARCSEC, RAD_PER_DEG};
 
 /// Rodrigues' formula against hand values: a few ulps of the trigonometric functions.
 const DCM_TOL: f64 = 1e-15;
@@ -107,6 +107,60 @@ fn the_rate_noise_model_matches_the_empirical_covariance() {
     check_model(&gyro_only, &gyro_only.rate_noise(), "gyro noise");
 }
 
+/// The variance of the pass-sum of the residual's x and z components over `seeds` passes of a
+/// constant rotation about body z (AS noise only), against the model's sums of the same entries.
+#[test]
+fn the_as_noise_turns_the_rate_vector_at_low_frequency() {
+    // Constant 4 °/s about z over 400 s: the differentiated AS noise telescopes in a sum over the
+    // pass (its variance stays at the boundary terms), while the rate turned by the smoothed attitude
+    // noise, ω × Σ c_j n, adds |ω|² σ² per sample across ω only (x, y): the model's x sum is ≈ 1.8×
+    // its z sum; along ω (z) nothing. Over 60 passes a sample variance is within ±18 % (1σ) of its
+    // expectation, and the second-order terms left out add ≈ 10 % at this rate (measured: +4 % at
+    // 3 °/s, +20 % at 6 °/s over 400 passes), so 50 % is ≈ 2.5σ; without the term the x sum would
+    // be off by ≈ 80 %.
+    const REL_TOL: f64 = 0.5;
+    const PASSES: u64 = 60;
+    let d = RAD_PER_DEG;
+    let spin = AngleProfile { base_rad_s: 4.0 * d, wobble_rad_s: 0.0, period_s: 1.0, phase_rad: 0.0, bumps: vec![] };
+    let zero = AngleProfile { base_rad_s: 0.0, wobble_rad_s: 0.0, period_s: 1.0, phase_rad: 0.0, bumps: vec![] };
+    let motion = Motion { q0: Quat::IDENTITY, angles: [spin, zero.clone(), zero] };
+    let spec = SensorSpec {
+        duration_s: 400.0,
+        calibration: GyroCalibration::IDENTITY,
+        bias_rad_s: [0.0; 3],
+        gyro_noise_rad: 0.0,
+        ..SensorSpec::paper(0)
+    };
+    let cfg = AlignmentConfig::default();
+    let sg = cfg.validate().expect("valid");
+    let (mut sx, mut sz) = (vec![], vec![]);
+    let mut model = None;
+    for seed in 0..PASSES {
+        let tel = synthetic::generate(&motion, &SensorSpec { seed, ..spec });
+        let r = alignment::extract_rates(&tel.gyro_t, &tel.gyro_dtheta_rad, &tel.star_t, &tel.star_q, None, &cfg)
+            .expect("valid");
+        let sum =
+            r.omega_g.iter().zip(&r.omega_a).fold([0.0; 2], |acc, (g, a)| [acc[0] + g[0] - a[0], acc[1] + g[2] - a[2]]);
+        sx.push(sum[0]);
+        sz.push(sum[1]);
+        if model.is_none() {
+            let band = alignment::residual_covariance(&r, &sg, &spec.rate_noise(), 1.0, &mat3::IDENTITY);
+            let n = r.t.len();
+            let total = |ax: usize| -> f64 {
+                (0..n).flat_map(|i| (0..n).map(move |l| (i, l))).map(|(i, l)| band.get(3 * i + ax, 3 * l + ax)).sum()
+            };
+            model = Some((total(0), total(2)));
+        }
+    }
+    let var = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64;
+    let (mx, mz) = model.expect("passes");
+    let (ex, ez) = (var(&sx), var(&sz));
+    eprintln!("sum variance x: empirical {ex:e}, model {mx:e}; z: empirical {ez:e}, model {mz:e}");
+    assert!((ex / mx - 1.0).abs() < REL_TOL, "across ω: empirical {ex:e} vs model {mx:e}");
+    assert!((ez / mz - 1.0).abs() < REL_TOL, "along ω: empirical {ez:e} vs model {mz:e}");
+    assert!(mx > 1.5 * mz, "the turned-rate term is missing: {mx:e} vs {mz:e}");
+}
+
 #[test]
 fn the_noise_weighted_fit_reports_its_model_check_and_bounds() {
     // The paper's sensors with their true noise model: the whitened residuals are white with unit
@@ -130,16 +184,16 @@ fn the_noise_weighted_fit_reports_its_model_check_and_bounds() {
     // Its covariance is the bound of its own bias model; a constant bias (fewer unknowns) bounds lower.
     let crb = r.crb.expect("bound");
     for i in 0..4 {
-        let rel = (crb.knot_bias[i][i] - r.covariance_m_delta[i][i]).abs() / r.covariance_m_delta[i][i];
+        let rel = (crb.bias_random_walk[i][i] - r.covariance_m_delta[i][i]).abs() / r.covariance_m_delta[i][i];
         assert!(
             rel < 1e-6,
             "parameter {i}: bound {} vs covariance {}",
-            crb.knot_bias[i][i],
+            crb.bias_random_walk[i][i],
             r.covariance_m_delta[i][i]
         );
-        assert!(crb.constant_bias[i][i] <= crb.knot_bias[i][i] * (1.0 + 1e-9));
+        assert!(crb.constant_bias[i][i] <= crb.bias_random_walk[i][i] * (1.0 + 1e-9));
     }
-    assert!(r.bias_knots_t_s.len() > 1, "240 s at 60 s spacing: {:?}", r.bias_knots_t_s);
+    assert_eq!(r.bias_knots_t_s.len(), 1, "a constant bias given: one knot");
     // A 10 % wrong AS noise level shows in the check: 1.1² − 1 ≫ its standard error.
     let wrong = RateNoise { star_cov_rad2: mat3::scale(&spec.rate_noise().star_cov_rad2, 1.21), ..spec.rate_noise() };
     let rep = alignment::calibrate(

@@ -89,12 +89,16 @@ fn rigid_dict<'py>(py: Python<'py>, j: &RigidEstimate) -> PyResult<Bound<'py, Py
     d.set_item("misalignment_sigma_white_rad", vec_list(py, &j.misalignment_sigma_white_rad)?)?;
     d.set_item("bias_knots_t_s", PyList::new(py, j.bias_knots_t_s.iter().copied())?)?;
     d.set_item("bias_knots_rad_s", from_rows(&j.bias_knots_rad_s).into_pyarray(py))?;
+    d.set_item("bias_rrw_rad_s_rt_s", j.bias_rrw_rad_s_rt_s)?;
+    d.set_item("bias_rrw_learned", j.bias_rrw_learned)?;
+    d.set_item("bias_rrw_interval_rad_s_rt_s", j.bias_rrw_interval_rad_s_rt_s)?;
     d.set_item("noise_chi2_per_dof", j.noise_chi2_per_dof)?;
+    d.set_item("noise_inflated_samples", j.noise_inflated_samples)?;
     match &j.crb {
         Some(c) => {
             let crb = PyDict::new(py);
             crb.set_item("constant_bias", mat4(py, &c.constant_bias))?;
-            crb.set_item("knot_bias", mat4(py, &c.knot_bias))?;
+            crb.set_item("bias_random_walk", mat4(py, &c.bias_random_walk))?;
             d.set_item("crb", crb)?;
         }
         None => d.set_item("crb", py.None())?,
@@ -121,7 +125,8 @@ fn error_dict<'py>(py: Python<'py>, e: &CalibError) -> PyResult<Bound<'py, PyDic
 /// star_t (K,), star_q (K, 4) scalar-first body quaternions; star_valid (K,) optional (nonzero =
 /// usable). `weighting`: "uniform", "local", "per_sample" or "correlated" (the last two need the noise
 /// model: `star_cov_rad2` (3, 3) body axes at zero rate, `star_rate_gain_s_per_rad`,
-/// `gyro_arw2_rad2_s`, `gyro_quant2_rad2`); given with another weighting, the noise model adds the
+/// `gyro_arw2_rad2_s`, `gyro_quant2_rad2`, `gyro_rrw2_rad2_s3` (None: learned from the pass, 0: a
+/// constant bias)); given with another weighting, the noise model adds the
 /// Cramér–Rao bound. Returns a dict with "rates", "observability", "paper", "joint" and "rigid"; an
 /// estimator the data cannot support holds {"error", "unobservable"} instead of numbers. Bad input
 /// or settings raise ValueError.
@@ -129,7 +134,7 @@ fn error_dict<'py>(py: Python<'py>, e: &CalibError) -> PyResult<Bound<'py, PyDic
 #[pyo3(signature = (gyro_t, gyro_dtheta, star_t, star_q, star_valid=None, *, sg_half_window=6, sg_order=5,
     min_rate_rad_s=None, bias_max_rate_rad_s=None, iterations=10, min_rate_spread_rad_s=None,
     gyro_rate="same_filter", weighting="uniform", bias_knot_spacing_s=None, star_cov_rad2=None,
-    star_rate_gain_s_per_rad=0.0, gyro_arw2_rad2_s=0.0, gyro_quant2_rad2=0.0))]
+    star_rate_gain_s_per_rad=0.0, gyro_arw2_rad2_s=0.0, gyro_quant2_rad2=0.0, gyro_rrw2_rad2_s3=None))]
 #[allow(clippy::too_many_arguments)]
 fn calibrate_gyro<'py>(
     py: Python<'py>,
@@ -151,6 +156,7 @@ fn calibrate_gyro<'py>(
     star_rate_gain_s_per_rad: f64,
     gyro_arw2_rad2_s: f64,
     gyro_quant2_rad2: f64,
+    gyro_rrw2_rad2_s3: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = AlignmentConfig::default();
     let gyro_rate = match gyro_rate {
@@ -187,6 +193,7 @@ fn calibrate_gyro<'py>(
                 star_rate_gain_s_per_rad,
                 gyro_arw2_rad2_s,
                 gyro_quant2_rad2,
+                gyro_rrw2_rad2_s3,
             })
         }
         None => None,

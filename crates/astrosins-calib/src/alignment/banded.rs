@@ -54,6 +54,18 @@ impl BandMatrix {
         }
     }
 
+    /// `D A D` with D = diag(d): rescales row and column i by d_i (positive d keeps A positive definite).
+    #[must_use]
+    pub fn scaled(&self, d: &[f64]) -> Self {
+        let mut out = self.clone();
+        for i in 0..self.n {
+            for j in i.saturating_sub(self.p)..=i {
+                out.data[i * (self.p + 1) + j + self.p - i] *= d[i] * d[j];
+            }
+        }
+        out
+    }
+
     /// `A x`.
     #[must_use]
     pub fn mul_vec(&self, x: &[f64]) -> Vec<f64> {

@@ -1,36 +1,35 @@
 //! The rigid model weighted by the learned noise: generalised least squares of
-//! `ω̂^g = (1 − m) S^Δ (ω̂^a − b(t))` with the residual covariance Σ of [`super::noise_model`], and the
-//! Cramér–Rao bound of the same pass.
-//!
-//! **Bias.** b(t) is piecewise linear between knots every `bias_knot_spacing_s` (hat functions φ_j,
-//! free values; one knot = the constant bias of eq. 1). A gyro bias that wanders (rate random walk)
-//! correlates with the maneuvers; held constant it leaks into m̂ and Δ̂ and makes the errors exceed
-//! their σ (docs/calibration.md, measured on the agile scenario).
+//! `ω̂^g = (1 − m) S^Δ (ω̂^a − b(t))` with the residual covariance Σ of [`super::noise_model`], the bias
+//! a random walk ([`super::bias_walk`]), and the Cramér–Rao bound of the same pass.
 //!
 //! **Weights.** [`NoiseWeighting::Correlated`]: W = Σ⁻¹ through the band Cholesky factor
 //! (`Σ = L Lᵀ`, whitened Jacobian `L⁻¹J`), the best linear unbiased estimate when the model holds;
-//! its covariance `(Jᵀ Σ⁻¹ J)⁻¹` is the Cramér–Rao bound of the linearised Gaussian model (Kay,
-//! *Fundamentals of Statistical Signal Processing: Estimation Theory*, 1993, eq. 3.31 and Thm. 4.1).
+//! with the bias prior Q its covariance `(JᵀΣ⁻¹J + Q)⁻¹` is the Cramér–Rao bound of the linearised
+//! Gaussian model (Kay, *Fundamentals of Statistical Signal Processing: Estimation Theory*, 1993,
+//! eq. 3.31 and Thm. 4.1; the Bayesian bound for the random-walk part, Van Trees 1968, eq. 2.288).
 //! [`NoiseWeighting::PerSample`]: W = blockdiag(Σ_kk⁻¹), each sample weighted by its own 3×3
-//! variance only; covariance the sandwich `(JᵀWJ)⁻¹ JᵀWΣWJ (JᵀWJ)⁻¹`.
+//! variance only; covariance the sandwich `A⁻¹ (JᵀWΣWJ + Q) A⁻¹`, A = JᵀWJ + Q.
 //! Linearisation as in [`super::rigid`]: `∂/∂k = S v`, `∂/∂δ = k S [v×]`, `∂/∂β_j = −k S φ_j(t)`.
 
 // Small dense-matrix loops read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::banded::BandCholesky;
-use super::noise_model::{residual_covariance, RateNoise};
+use super::banded::{BandCholesky, BandMatrix};
+use super::bias_walk::{
+    bias_at, bias_knots, hat, knot_shares, learn_walk, step_with, walk_interval, walk_precision, Linearisation,
+};
+use super::noise_model::{local_inflation, residual_covariance, RateNoise};
 use super::rigid::{RigidEstimate, SigmaSource};
 use super::{linalg, observability, unobservable_err, AlignmentConfig, CalibError, RateSeries, Unobservable};
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::math::{mat3, vec3, Mat3, Quat, Vec3};
+use astrosins_core::math::{mat3, vec3, Mat3, Quat, Vec3, RAD_PER_ARCSEC};
 
 /// Gauss–Newton iterations at most and the step that ends them (as in [`super::rigid`]).
 const GN_MAX_ITER: usize = 10;
 const GN_STEP_TOL: f64 = 1e-13;
-/// A knot interval needs at least this many samples (two windows) for its bias slope to be
-/// determined; shorter ones are merged with a neighbour.
-const MIN_SAMPLES_PER_KNOT_INTERVAL: usize = 26;
+/// The random walk the first fit linearises at when K is to be learned: 0.001″/s/√s, between the
+/// paper's constant bias and the agile scenario's 0.002″/s/√s (the learned K replaces it).
+const START_RRW_RAD_S_RT_S: f64 = 1e-3 * RAD_PER_ARCSEC;
 
 /// How the weighted rigid fit uses the noise model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,55 +40,13 @@ pub enum NoiseWeighting {
     Correlated,
 }
 
-/// The Cramér–Rao bound of (m, Δ) for the pass: the (m, Δ) block of `(Jᵀ Σ⁻¹ J)⁻¹` with a constant
-/// bias and with the bias knots of the fit (order m, Δx, Δy, Δz; rad², dimensionless).
+/// The Cramér–Rao bound of (m, Δ) for the pass, the (m, Δ) block of `(JᵀΣ⁻¹J + Q)⁻¹`: with a
+/// constant bias (Q = 0, one knot) and with the bias random walk of the fit (order m, Δx, Δy, Δz;
+/// 1, rad²).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CramerRao {
     pub constant_bias: [[f64; 4]; 4],
-    pub knot_bias: [[f64; 4]; 4],
-}
-
-/// Knot times of the bias model over the span of `t` (see the module doc): equally spaced at most
-/// `spacing_s` apart, intervals with too few samples merged; one knot when `spacing_s` is 0 or the
-/// span is shorter.
-#[must_use]
-pub fn bias_knots(t: &[f64], spacing_s: f64) -> Vec<f64> {
-    let (Some(&t0), Some(&t1)) = (t.first(), t.last()) else { return vec![0.0] };
-    if !(spacing_s > 0.0 && spacing_s.is_finite()) || t1 - t0 <= spacing_s {
-        return vec![t0];
-    }
-    let nk = ((t1 - t0) / spacing_s).ceil() as usize + 1;
-    let mut knots: Vec<f64> = (0..nk).map(|i| t0 + (t1 - t0) * i as f64 / (nk - 1) as f64).collect();
-    loop {
-        let counts: Vec<usize> =
-            knots.windows(2).map(|w| t.iter().filter(|x| **x >= w[0] && **x <= w[1]).count()).collect();
-        let Some(bad) = counts.iter().position(|c| *c < MIN_SAMPLES_PER_KNOT_INTERVAL) else { break };
-        if knots.len() <= 2 {
-            return vec![t0];
-        }
-        // Drop the interval's inner end (its right knot, or its left one for the last interval).
-        knots.remove(if bad + 1 < knots.len() - 1 { bad + 1 } else { bad });
-    }
-    knots
-}
-
-/// The hat functions at `t`: (index of the left knot, its weight, the right knot's weight).
-fn hat(knots: &[f64], t: f64) -> (usize, f64, f64) {
-    if knots.len() == 1 {
-        return (0, 1.0, 0.0);
-    }
-    let j = (knots.partition_point(|x| *x <= t).max(1) - 1).min(knots.len() - 2);
-    let f = ((t - knots[j]) / (knots[j + 1] - knots[j])).clamp(0.0, 1.0);
-    (j, 1.0 - f, f)
-}
-
-/// The bias at `t` from the knot values.
-fn bias_at(knots: &[f64], beta: &[Vec3], t: f64) -> Vec3 {
-    let (j, a, b) = hat(knots, t);
-    if knots.len() == 1 {
-        return beta[0];
-    }
-    vec3::add(vec3::scale(beta[j], a), vec3::scale(beta[j + 1], b))
+    pub bias_random_walk: [[f64; 4]; 4],
 }
 
 /// Stacked residuals (3n) and Jacobian columns (4 + 3K columns of 3n) at (k, S, β).
@@ -153,15 +110,29 @@ fn block4(c: &[Vec<f64>]) -> [[f64; 4]; 4] {
     std::array::from_fn(|i| std::array::from_fn(|j| c[i][j]))
 }
 
-/// Fisher information `Jᵀ Σ⁻¹ J` inverted, its (m, Δ) block (k → m flips the sign of row/column 0,
-/// which leaves the variances and changes only the m–Δ covariances' sign).
-fn fisher_block(
+/// Σ⁻¹ applied to every column.
+fn solve_columns(chol: &BandCholesky, jac: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    jac.iter().map(|c| chol.solve(c)).collect()
+}
+
+fn add(a: &[Vec<f64>], b: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    a.iter().zip(b).map(|(x, y)| x.iter().zip(y).map(|(u, v)| u + v).collect()).collect()
+}
+
+fn matmul(a: &[Vec<f64>], b: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let (n, m, p) = (a.len(), b.len(), b.first().map_or(0, Vec::len));
+    (0..n).map(|i| (0..p).map(|j| (0..m).map(|k| a[i][k] * b[k][j]).sum()).collect()).collect()
+}
+
+/// `(JᵀΣ⁻¹J + Q)⁻¹`, its (m, Δ) block (k → m flips the sign of row and column 0).
+fn bound_block(
     chol: &BandCholesky,
     jac: &[Vec<f64>],
+    prior: &[Vec<f64>],
     obs: &super::Observability,
 ) -> Result<[[f64; 4]; 4], CalibError> {
-    let wj: Vec<Vec<f64>> = jac.iter().map(|c| chol.solve(c)).collect();
-    let inv = linalg::inverse(&gram(jac, &wj)).ok_or_else(|| singular(obs))?;
+    let info = add(&gram(jac, &solve_columns(chol, jac)), prior);
+    let inv = linalg::inverse(&info).ok_or_else(|| singular(obs))?;
     Ok(to_m_delta(&block4(&inv)))
 }
 
@@ -171,8 +142,98 @@ fn to_m_delta(c: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
     std::array::from_fn(|i| std::array::from_fn(|j| sign(i) * sign(j) * c[i][j]))
 }
 
+/// The parameters of the weighted fit: k = 1 − m, Λ^Δ, the knot values of the bias.
+#[derive(Clone, Debug)]
+struct Params {
+    k: f64,
+    q: Quat,
+    beta: Vec<Vec3>,
+}
+
+impl Params {
+    fn flat(&self) -> Vec<f64> {
+        let mut x = vec![0.0; 4];
+        x.extend(self.beta.iter().flatten());
+        x
+    }
+}
+
+/// Gauss–Newton on `|r − JΔ|²_W + (x + Δ)ᵀ Q (x + Δ)` with the weights of `sigma`; returns the
+/// parameters, the iterations, the band factor of `sigma` and the weights.
+fn gauss_newton(
+    rates: &RateSeries,
+    knots: &[f64],
+    start: Params,
+    sigma: &BandMatrix,
+    prior: &[Vec<f64>],
+    weighting: NoiseWeighting,
+    obs: &super::Observability,
+) -> Result<(Params, usize, BandCholesky, Weight), CalibError> {
+    let n = rates.t.len();
+    let chol = sigma
+        .cholesky()
+        .ok_or_else(|| CalibError::Config("rate noise: the residual covariance is not positive definite".into()))?;
+    let weight = match weighting {
+        NoiseWeighting::Correlated => Weight::Correlated(chol.clone()),
+        NoiseWeighting::PerSample => {
+            let mut inv = Vec::with_capacity(n);
+            for i in 0..n {
+                let blk: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| sigma.get(3 * i + a, 3 * i + b)));
+                inv.push(mat3::inverse(&blk).ok_or_else(|| singular(obs))?);
+            }
+            Weight::PerSample(inv)
+        }
+    };
+    let mut p = start;
+    let mut iterations = 0;
+    for _ in 0..GN_MAX_ITER {
+        iterations += 1;
+        let (r, jac) = linearise(rates, knots, p.k, &mat3::transpose(&p.q.to_dcm()), &p.beta);
+        let wj: Vec<Vec<f64>> = jac.iter().map(|c| weight.apply(c)).collect();
+        let nm = add(&gram(&wj, &jac), prior);
+        let x = p.flat();
+        let rhs: Vec<Vec<f64>> = wj
+            .iter()
+            .zip(prior)
+            .map(|(c, qrow)| {
+                vec![
+                    c.iter().zip(&r).map(|(u, v)| u * v).sum::<f64>()
+                        - qrow.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>(),
+                ]
+            })
+            .collect();
+        let step = linalg::solve(&nm, &rhs).ok_or_else(|| singular(obs))?;
+        let d: Vec<f64> = step.iter().map(|x| x[0]).collect();
+        p.k += d[0];
+        // Λ^Δ_new = exp(δ) ∘ Λ^Δ (see rigid.rs).
+        p.q = Quat::from_rotvec([d[1], d[2], d[3]]).mul(&p.q).normalized().unwrap_or(p.q);
+        for (j, b) in p.beta.iter_mut().enumerate() {
+            *b = vec3::add(*b, [d[4 + 3 * j], d[5 + 3 * j], d[6 + 3 * j]]);
+        }
+        if d.iter().fold(0.0_f64, |m, x| m.max(x.abs())) < GN_STEP_TOL {
+            break;
+        }
+    }
+    Ok((p, iterations, chol, weight))
+}
+
+/// The restricted-likelihood inputs at `p` (Σ⁻¹ weights whatever the fit's weighting).
+fn linearisation(rates: &RateSeries, knots: &[f64], p: &Params, chol: &BandCholesky) -> Linearisation {
+    let (r, jac) = linearise(rates, knots, p.k, &mat3::transpose(&p.q.to_dcm()), &p.beta);
+    let wr = chol.solve(&r);
+    Linearisation {
+        normal: gram(&jac, &solve_columns(chol, &jac)),
+        gradient: jac.iter().map(|c| c.iter().zip(&wr).map(|(u, v)| u * v).sum()).collect(),
+        rwr: r.iter().zip(&wr).map(|(u, v)| u * v).sum(),
+        x0: p.flat(),
+        offset: 4,
+    }
+}
+
 /// Weighted rigid fit of (m, Δ, b(t)) from `init` = (1 − m, Λ^Δ, b) with the noise model (module
-/// doc); the reported σ and `covariance_m_delta` come from the model, `crb` is filled.
+/// doc): the bias a random walk on knots every `cfg.bias_knot_spacing_s` with the noise's K (learned
+/// from the pass when it has none; K = 0: a constant bias); stretches noisier than the model scaled
+/// ([`local_inflation`]). The reported σ and `covariance_m_delta` come from the model; `crb` is filled.
 pub fn weighted_rigid_estimate(
     rates: &RateSeries,
     cfg: &AlignmentConfig,
@@ -187,71 +248,80 @@ pub fn weighted_rigid_estimate(
         return Err(unobservable_err(obs.rigid_unobservable.clone(), &obs, "too little rate variation"));
     }
     let n = rates.t.len();
-    let knots = bias_knots(&rates.t, cfg.bias_knot_spacing_s);
-    let (mut k, mut q, b0) = init;
-    let mut beta = vec![b0; knots.len()];
-    // Σ at the first estimate: it depends on (k, S) only through k² S Σ₀ Sᵀ, a 1e-3 effect.
-    let sigma = residual_covariance(rates, &sg, noise, k, &mat3::transpose(&q.to_dcm()));
-    let chol = sigma
-        .cholesky()
-        .ok_or_else(|| CalibError::Config("rate noise: the residual covariance is not positive definite".into()))?;
-    let weight = match weighting {
-        NoiseWeighting::Correlated => Weight::Correlated(chol.clone()),
-        NoiseWeighting::PerSample => {
-            let mut inv = Vec::with_capacity(n);
-            for i in 0..n {
-                let blk: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| sigma.get(3 * i + a, 3 * i + b)));
-                inv.push(mat3::inverse(&blk).ok_or_else(|| singular(&obs))?);
-            }
-            Weight::PerSample(inv)
+    let knots = if noise.gyro_rrw2_rad2_s3 == Some(0.0) {
+        vec![rates.t.first().copied().unwrap_or(0.0)]
+    } else {
+        bias_knots(&rates.t, cfg.bias_knot_spacing_s)
+    };
+    let np = 4 + 3 * knots.len();
+    let prior_for = |k2: f64| {
+        if knots.len() > 1 {
+            walk_precision(&knots, k2, np, 4)
+        } else {
+            vec![vec![0.0; np]; np]
         }
     };
-    let mut iterations = 0;
-    for _ in 0..GN_MAX_ITER {
-        iterations += 1;
-        let s = mat3::transpose(&q.to_dcm());
-        let (r, jac) = linearise(rates, &knots, k, &s, &beta);
-        let wj: Vec<Vec<f64>> = jac.iter().map(|c| weight.apply(c)).collect();
-        let nm = gram(&wj, &jac);
-        let rhs: Vec<Vec<f64>> = wj.iter().map(|c| vec![c.iter().zip(&r).map(|(u, v)| u * v).sum()]).collect();
-        let step = linalg::solve(&nm, &rhs).ok_or_else(|| singular(&obs))?;
-        let d: Vec<f64> = step.iter().map(|x| x[0]).collect();
-        k += d[0];
-        // Λ^Δ_new = exp(δ) ∘ Λ^Δ (see rigid.rs).
-        q = Quat::from_rotvec([d[1], d[2], d[3]]).mul(&q).normalized().unwrap_or(q);
-        for (j, b) in beta.iter_mut().enumerate() {
-            *b = vec3::add(*b, [d[4 + 3 * j], d[5 + 3 * j], d[6 + 3 * j]]);
-        }
-        if d.iter().fold(0.0_f64, |m, x| m.max(x.abs())) < GN_STEP_TOL {
-            break;
-        }
+    let mut k2 = noise.gyro_rrw2_rad2_s3.unwrap_or(START_RRW_RAD_S_RT_S * START_RRW_RAD_S_RT_S);
+    let (k0, q0, b0) = init;
+    // Σ at the first estimate: it depends on (k, S) only through k² S Σ₀ Sᵀ, a 1e-3 effect.
+    let mut sigma = residual_covariance(rates, &sg, noise, k0, &mat3::transpose(&q0.to_dcm()));
+    let start = Params { k: k0, q: q0, beta: vec![b0; knots.len()] };
+    let (mut p, _, mut chol, _) = gauss_newton(rates, &knots, start, &sigma, &prior_for(k2), weighting, &obs)?;
+    // Stretches noisier than the model (a head out): their covariance scaled.
+    let (r, _) = linearise(rates, &knots, p.k, &mat3::transpose(&p.q.to_dcm()), &p.beta);
+    let factors = local_inflation(&r, &sigma);
+    let inflated = factors.iter().filter(|f| **f > 1.0).count();
+    if inflated > 0 {
+        let d: Vec<f64> = factors.iter().flat_map(|f| [f.sqrt(); 3]).collect();
+        sigma = sigma.scaled(&d);
+        chol = sigma.cholesky().ok_or_else(|| singular(&obs))?;
     }
-    let s = mat3::transpose(&q.to_dcm());
-    let (r, jac) = linearise(rates, &knots, k, &s, &beta);
-    let np = jac.len();
+    let learned = noise.gyro_rrw2_rad2_s3.is_none() && knots.len() > 1;
+    if learned {
+        k2 = learn_walk(&linearisation(rates, &knots, &p, &chol), &knots);
+    }
+    let prior = prior_for(k2);
+    let (fit, iterations, chol, weight) = gauss_newton(rates, &knots, p, &sigma, &prior, weighting, &obs)?;
+    p = fit;
+    let s = mat3::transpose(&p.q.to_dcm());
+    let (r, jac) = linearise(rates, &knots, p.k, &s, &p.beta);
     let wj: Vec<Vec<f64>> = jac.iter().map(|c| weight.apply(c)).collect();
-    let nm_inv = linalg::inverse(&gram(&wj, &jac)).ok_or_else(|| singular(&obs))?;
-    // Covariance: (JᵀWJ)⁻¹ for Σ⁻¹ weights, else the sandwich with the model Σ.
+    let a_inv = linalg::inverse(&add(&gram(&wj, &jac), &prior)).ok_or_else(|| singular(&obs))?;
+    // Covariance: A⁻¹ for Σ⁻¹ weights, else the sandwich A⁻¹ (JᵀWΣWJ + Q) A⁻¹ with the model Σ.
     let cov = match weighting {
-        NoiseWeighting::Correlated => nm_inv.clone(),
+        NoiseWeighting::Correlated => a_inv.clone(),
         NoiseWeighting::PerSample => {
             let sw: Vec<Vec<f64>> = wj.iter().map(|c| sigma.mul_vec(c)).collect();
-            let mid = gram(&wj, &sw);
-            let left: Vec<Vec<f64>> =
-                (0..np).map(|a| (0..np).map(|b| (0..np).map(|c| nm_inv[a][c] * mid[c][b]).sum()).collect()).collect();
-            (0..np).map(|a| (0..np).map(|b| (0..np).map(|c| left[a][c] * nm_inv[c][b]).sum()).collect()).collect()
+            matmul(&matmul(&a_inv, &add(&gram(&wj, &sw), &prior)), &a_inv)
         }
     };
-    // The white-noise LS figures (s² (JᵀWJ)⁻¹ with the weighted residual variance), diagnostic.
-    let wr = weight.apply(&r);
-    let s2 = r.iter().zip(&wr).map(|(u, v)| u * v).sum::<f64>() / ((3 * n) as f64 - np as f64).max(1.0);
+    let dof = ((3 * n) as f64 - np as f64).max(1.0);
+    // The white-noise LS figures (s² A⁻¹ with the weighted residual variance), diagnostic.
+    let s2 = r.iter().zip(&weight.apply(&r)).map(|(u, v)| u * v).sum::<f64>() / dof;
     // The model check: χ² per degree of freedom of the whitened residuals (≈ 1 when Σ is right).
     let mut white_r = r.clone();
     chol.whiten(&mut white_r);
-    let chi2_dof = white_r.iter().map(|x| x * x).sum::<f64>() / ((3 * n) as f64 - np as f64).max(1.0);
+    let chi2_dof = white_r.iter().map(|x| x * x).sum::<f64>() / dof;
+    // A learned K is uncertain: the spread of (k, δ) across its likelihood interval is added
+    // ((θ(K_hi) − θ(K_lo))/2 as one more 1σ direction).
+    let mut cov = cov;
+    let mut rrw_interval = None;
+    if learned {
+        let lin = linearisation(rates, &knots, &p, &chol);
+        let (lo, hi) = walk_interval(&lin, &knots, k2);
+        if let (Some(a), Some(b)) = (step_with(&lin, &knots, lo), step_with(&lin, &knots, hi)) {
+            let s: Vec<f64> = (0..np).map(|i| 0.5 * (b[i] - a[i])).collect();
+            for i in 0..np {
+                for j in 0..np {
+                    cov[i][j] += s[i] * s[j];
+                }
+            }
+        }
+        rrw_interval = Some((lo.sqrt(), hi.sqrt()));
+    }
     // The pass-mean bias and its variance: b̄ = Σ_j a_j β_j with a_j the time shares of the hats.
     let shares = knot_shares(&knots, &rates.t);
-    let bias_mean = beta.iter().zip(&shares).fold([0.0; 3], |acc, (b, a)| vec3::axpy(acc, *a, *b));
+    let bias_mean = p.beta.iter().zip(&shares).fold([0.0; 3], |acc, (b, a)| vec3::axpy(acc, *a, *b));
     let bias_var: Vec3 = std::array::from_fn(|c| {
         let mut v = 0.0;
         for (i, ai) in shares.iter().enumerate() {
@@ -261,46 +331,34 @@ pub fn weighted_rigid_estimate(
         }
         v
     });
-    let sd = |c: &[Vec<f64>], p: usize| c[p][p].max(0.0).sqrt();
-    let cov4 = to_m_delta(&block4(&cov));
-    // Cramér–Rao bounds of the pass: knots as fitted, and a constant bias.
-    let knot_bias = fisher_block(&chol, &jac, &obs)?;
-    let one = [bias_mean];
-    let (_, jac_c) = linearise(rates, &knots[..1], k, &s, &one);
-    let constant_bias = fisher_block(&chol, &jac_c, &obs)?;
-    let res2 = (0..3).map(|c| (0..n).map(|i| r[3 * i + c] * r[3 * i + c]).sum::<f64>() / n as f64).collect::<Vec<_>>();
-    let q = q.canonical();
+    let sd = |c: &[Vec<f64>], i: usize| c[i][i].max(0.0).sqrt();
+    // Cramér–Rao bounds of the pass: the bias random walk of the fit, and a constant bias.
+    let bias_random_walk = bound_block(&chol, &jac, &prior, &obs)?;
+    let (_, jac_c) = linearise(rates, &knots[..1], p.k, &s, &[bias_mean]);
+    let constant_bias = bound_block(&chol, &jac_c, &vec![vec![0.0; 7]; 7], &obs)?;
+    let res2: Vec<f64> = (0..3).map(|c| (0..n).map(|i| r[3 * i + c] * r[3 * i + c]).sum::<f64>() / n as f64).collect();
+    let q = p.q.canonical();
     Ok(RigidEstimate {
-        calibration: GyroCalibration { scale_error: 1.0 - k, misalignment_rad: q.to_rotvec() },
+        calibration: GyroCalibration { scale_error: 1.0 - p.k, misalignment_rad: q.to_rotvec() },
         misalignment_quaternion: q,
         bias_rad_s: bias_mean,
         samples: n,
         iterations,
         residual_rms_rad_s: [res2[0].sqrt(), res2[1].sqrt(), res2[2].sqrt()],
-        covariance_m_delta: cov4,
+        covariance_m_delta: to_m_delta(&block4(&cov)),
         scale_error_sigma: sd(&cov, 0),
         misalignment_sigma_rad: [sd(&cov, 1), sd(&cov, 2), sd(&cov, 3)],
         bias_sigma_rad_s: bias_var.map(|v| v.max(0.0).sqrt()),
         sigma_source: SigmaSource::NoiseModel,
-        scale_error_sigma_white: (s2 * nm_inv[0][0]).max(0.0).sqrt(),
-        misalignment_sigma_white_rad: std::array::from_fn(|c| (s2 * nm_inv[1 + c][1 + c]).max(0.0).sqrt()),
+        scale_error_sigma_white: (s2 * a_inv[0][0]).max(0.0).sqrt(),
+        misalignment_sigma_white_rad: std::array::from_fn(|c| (s2 * a_inv[1 + c][1 + c]).max(0.0).sqrt()),
         bias_knots_t_s: knots,
-        bias_knots_rad_s: beta,
+        bias_knots_rad_s: p.beta,
+        bias_rrw_rad_s_rt_s: Some(k2.sqrt()),
+        bias_rrw_learned: learned,
+        bias_rrw_interval_rad_s_rt_s: rrw_interval,
         noise_chi2_per_dof: Some(chi2_dof),
-        crb: Some(CramerRao { constant_bias, knot_bias }),
+        noise_inflated_samples: inflated,
+        crb: Some(CramerRao { constant_bias, bias_random_walk }),
     })
-}
-
-/// Weights a_j with Σ a_j = 1 such that Σ a_j β_j is the mean of b(t) over the sample times.
-fn knot_shares(knots: &[f64], t: &[f64]) -> Vec<f64> {
-    let mut a = vec![0.0; knots.len()];
-    for x in t {
-        let (j, wa, wb) = hat(knots, *x);
-        a[j] += wa;
-        if knots.len() > 1 {
-            a[j + 1] += wb;
-        }
-    }
-    let n = t.len().max(1) as f64;
-    a.iter().map(|x| x / n).collect()
 }

@@ -44,6 +44,30 @@ pub fn solve(a: &[Vec<f64>], b: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
     Some((0..n).map(|r| (0..k).map(|c| m[r][n + c] / m[r][r]).collect()).collect())
 }
 
+/// `ln det A` of a symmetric positive-definite matrix by its Cholesky factor (Golub & Van Loan,
+/// Alg. 4.2.1): `2 Σ ln L_ii`; `None` when a pivot is not positive.
+#[must_use]
+pub fn cholesky_ln_det(a: &[Vec<f64>]) -> Option<f64> {
+    let n = a.len();
+    let mut l = vec![vec![0.0; n]; n];
+    let mut ln_det = 0.0;
+    for i in 0..n {
+        for j in 0..=i {
+            let s = a[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
+            if i == j {
+                if !(s > 0.0 && s.is_finite()) {
+                    return None;
+                }
+                l[i][i] = s.sqrt();
+                ln_det += 2.0 * l[i][i].ln();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    Some(ln_det)
+}
+
 /// Inverse of a square matrix (see [`solve`]).
 #[must_use]
 pub fn inverse(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {

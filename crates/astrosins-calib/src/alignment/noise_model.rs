@@ -3,12 +3,17 @@
 //! `r_k = ω̂^g_k − k S (ω̂^a_k − b)`, for the weighted fit and its Cramér–Rao bound.
 //!
 //! **AS.** `Λ^a_p = Λ_p ∘ exp(n_p)`, n white with covariance `Σ_p = Σ₀ (1 + γ|ω_p|)²` in body axes
-//! (the learned noise and its growth with body rate). The MRP of a window relative to its centre k
-//! carries `(n_{k+j} − n_k)/4`, and the SG derivative `ω̂ = (1/To) Σ_j d_j (4σ_j)` keeps
-//! `e^a_k = (1/To) Σ_j d_j n_{k+j}` (Σ d_j = 0 removes n_k). To first order: the terms in
-//! `|ω| To` (the frame turning inside the window, ≈ 4 % of the noise at 5 °/s) are left out. Two
-//! centres L periods apart share the samples p = k + j = l + j′, so
-//! `Cov(e^a_k, e^a_l) = (1/To²) Σ_j d_j d_{j−L} Σ_{k+j}`.
+//! (the learned noise and its growth with body rate). Relative to the window's centre k,
+//! `Λ̃^a_k Λ^a_{k+j} = R_j ∘ exp(ε_j)`, `ε_j = n_{k+j} − C(R_j)ᵀ n_k ≈ n_{k+j} − n_k + θ_j × n_k`
+//! (θ_j ≈ j To ω the true rotation), whose rotation vector is `θ_j + ε_j + ½ θ_j × ε_j`; the SG
+//! derivative and the inverse MRP kinematics at the centre (`δω ≈ 4 δσ̇ + 2 ω × δσ`) then give, to
+//! first order in the noise and in ω To,
+//! `e^a_k = Σ_j (d_j/To + c_j [ω_k×]) n_{k+j}`, `c_j = ½ (j d_j + s_j)` (Σ d_j = 0 and
+//! Σ j d_j = Σ s_j = 1 cancel every n_k term). The first part is the differentiated noise, which
+//! telescopes and has no power at low frequency; the second is the rate vector turned by the
+//! smoothed attitude noise (Σ c_j = 1): a fraction of a percent per sample, but what remains of the
+//! AS noise at the low frequencies where the maneuvers inform Δ, so the correlated fit needs it.
+//! Two centres L periods apart share the samples p = k + j = l + j′ (j′ = j − L).
 //!
 //! **Gyro.** The propagated attitude carries the accumulated increment noise C(t) (angle random
 //! walk, `Cov(C(t), C(t′)) = N² min(t, t′)`) plus a white angle error of variance Q² at every node
@@ -18,6 +23,12 @@
 //!
 //! **Residual.** `Cov(r_k, r_l) = Cov(e^g_k, e^g_l) I + k² S Cov(e^a_k, e^a_l) Sᵀ` (the sensors are
 //! independent). Stacked over the n samples: a 3n × 3n band matrix with 6h + 2 sub-diagonals.
+//!
+//! **Where the data are noisier than the model** ([`local_inflation`]): one covariance learned from
+//! the whole pass misses a stretch in which a head is out (the combined stream then carries one
+//! head's boresight noise, several times the fused one). Such stretches show as a local mean of the
+//! normalised squared residuals well above its expected 1, and their samples' covariance is scaled by
+//! that mean.
 
 use super::banded::BandMatrix;
 use super::newey_west::LAG_TOL;
@@ -37,6 +48,9 @@ pub struct RateNoise {
     pub gyro_arw2_rad2_s: f64,
     /// Gyro angle quantization Q² [rad²] (white error of the accumulated angle).
     pub gyro_quant2_rad2: f64,
+    /// Gyro rate random walk K² [rad²/s³] of the bias ([`super::bias_walk`]); `None`: learned from
+    /// the pass; 0: a constant bias.
+    pub gyro_rrw2_rad2_s3: Option<f64>,
 }
 
 impl RateNoise {
@@ -109,7 +123,10 @@ pub fn residual_covariance(rates: &RateSeries, sg: &SavGol, noise: &RateNoise, k
     let to = rates.to_s;
     let lag_prod = lag_products(d);
     let rw_prod = random_walk_products(d);
-    let star_g = mat3::scale(&mat3::mul(&mat3::mul(s, &noise.star_cov_rad2), &mat3::transpose(s)), k * k);
+    let sm = sg.smooth();
+    let c: Vec<f64> = (0..=2 * h).map(|j| 0.5 * ((j as f64 - h as f64) * d[j] + sm[j])).collect();
+    let sigma0 = noise.star_cov_rad2;
+    let omega: Vec<Mat3> = rates.omega_a.iter().map(|w| mat3::skew(*w)).collect();
     // (1 + γ|ω|)² of the AS samples of each window.
     let scale2: Vec<Vec<f64>> = rates
         .t
@@ -134,14 +151,27 @@ pub fn residual_covariance(rates: &RateSeries, sg: &SavGol, noise: &RateNoise, k
             if (lag_t - lag as f64).abs() > LAG_TOL {
                 continue;
             }
-            // Shared AS samples: offset j of window i is offset j − L of window l.
-            let star: f64 = (lag..=2 * h).map(|j| d[j] * d[j - lag] * scale2[i][j]).sum();
-            let gyro = -0.5 * noise.gyro_arw2_rad2_s * to * rw_prod[lag] + noise.gyro_quant2_rad2 * lag_prod[lag];
-            let mut block = mat3::scale(&star_g, star);
-            for (a, row) in block.iter_mut().enumerate() {
-                row[a] += gyro;
+            // Shared AS samples: offset j of window i is offset j − L of window l. With
+            // a_kp = d_j/To I + c_j Ω_k: Σ_p a_ip Σ_p a_lpᵀ = α/To² Σ₀ + β₁/To Σ₀ Ω_lᵀ + β₂/To Ω_i Σ₀ + γ Ω_i Σ₀ Ω_lᵀ.
+            let (mut al, mut b1, mut b2, mut ga) = (0.0, 0.0, 0.0, 0.0);
+            for j in lag..=2 * h {
+                let g2 = scale2[i][j];
+                al += g2 * d[j] * d[j - lag];
+                b1 += g2 * d[j] * c[j - lag];
+                b2 += g2 * c[j] * d[j - lag];
+                ga += g2 * c[j] * c[j - lag];
             }
-            let block = mat3::scale(&block, 1.0 / (to * to));
+            let (oi, ol_t) = (&omega[i], mat3::transpose(&omega[l]));
+            let mut a_star = mat3::scale(&sigma0, al / (to * to));
+            a_star = mat3::add(&a_star, &mat3::scale(&mat3::mul(&sigma0, &ol_t), b1 / to));
+            a_star = mat3::add(&a_star, &mat3::scale(&mat3::mul(oi, &sigma0), b2 / to));
+            a_star = mat3::add(&a_star, &mat3::scale(&mat3::mul(&mat3::mul(oi, &sigma0), &ol_t), ga));
+            let star_g = mat3::scale(&mat3::mul(&mat3::mul(s, &a_star), &mat3::transpose(s)), k * k);
+            let gyro = -0.5 * noise.gyro_arw2_rad2_s * to * rw_prod[lag] + noise.gyro_quant2_rad2 * lag_prod[lag];
+            let mut block = star_g;
+            for (a, row) in block.iter_mut().enumerate() {
+                row[a] += gyro / (to * to);
+            }
             for a in 0..3 {
                 for b in 0..3 {
                     // Element (3i + a, 3l + b); the diagonal block once (its lower half).
@@ -153,6 +183,44 @@ pub fn residual_covariance(rates: &RateSeries, sg: &SavGol, noise: &RateNoise, k
         }
     }
     band
+}
+
+/// Half width [samples] of the local mean of the normalised squared residuals (±2.5 s at 8 Hz).
+pub const LOCAL_HALF_WIDTH: usize = 20;
+/// The local mean above which a stretch is taken as noisier than the model. The normalised squared
+/// residual z = rᵀ Σ_kk⁻¹ r / 3 has mean 1 and variance 2/3; over 41 samples correlated over about
+/// three (the SG window), the local mean has σ ≈ 0.22, so 2 is 4.5 σ: clean data are left alone.
+pub const INFLATE_ABOVE: f64 = 2.0;
+
+/// Per-sample variance factors (≥ 1): the local mean of `z_k = r_kᵀ Σ_kk⁻¹ r_k / 3` over
+/// ±[`LOCAL_HALF_WIDTH`] samples where it exceeds [`INFLATE_ABOVE`], else 1. `r` is stacked (3n).
+#[must_use]
+pub fn local_inflation(r: &[f64], sigma: &BandMatrix) -> Vec<f64> {
+    let n = r.len() / 3;
+    let z: Vec<f64> = (0..n)
+        .map(|i| {
+            let blk: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| sigma.get(3 * i + a, 3 * i + b)));
+            mat3::inverse(&blk).map_or(1.0, |w| {
+                let v = [r[3 * i], r[3 * i + 1], r[3 * i + 2]];
+                vec3::dot(v, mat3::mul_vec(&w, v)) / 3.0
+            })
+        })
+        .collect();
+    let mut prefix = vec![0.0; n + 1];
+    for i in 0..n {
+        prefix[i + 1] = prefix[i] + z[i];
+    }
+    (0..n)
+        .map(|i| {
+            let (lo, hi) = (i.saturating_sub(LOCAL_HALF_WIDTH), (i + LOCAL_HALF_WIDTH + 1).min(n));
+            let mean = (prefix[hi] - prefix[lo]) / (hi - lo) as f64;
+            if mean > INFLATE_ABOVE {
+                mean
+            } else {
+                1.0
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -54,12 +54,22 @@ pub struct RigidEstimate {
     /// White-noise 1σ (s² N⁻¹, every sample independent), for comparison only.
     pub scale_error_sigma_white: f64,
     pub misalignment_sigma_white_rad: Vec3,
-    /// The bias model: knot times [s] and values [rad/s] (one knot: a constant bias).
+    /// The bias model: knot times [s] and values [rad/s] (one knot: a constant bias), the rate
+    /// random walk K of its prior [rad/s/√s] (None: constant bias, no model) and whether K was
+    /// learned from the pass.
     pub bias_knots_t_s: Vec<f64>,
     pub bias_knots_rad_s: Vec<Vec3>,
+    pub bias_rrw_rad_s_rt_s: Option<f64>,
+    pub bias_rrw_learned: bool,
+    /// The 68 % likelihood interval of a learned K [rad/s/√s]; its spread of m̂, Δ̂ is in the
+    /// reported covariance.
+    pub bias_rrw_interval_rad_s_rt_s: Option<(f64, f64)>,
     /// χ² per degree of freedom of the residuals whitened with the noise model (≈ 1 when the
     /// model holds); `None` without a model.
     pub noise_chi2_per_dof: Option<f64>,
+    /// Samples whose covariance was scaled up where the data are noisier than the model
+    /// ([`super::noise_model::local_inflation`]).
+    pub noise_inflated_samples: usize,
     /// The Cramér–Rao bound of the pass under the noise model; `None` without a model.
     pub crb: Option<CramerRao>,
 }
@@ -207,6 +217,10 @@ pub fn rigid_estimate_weighted(
         bias_knots_t_s: vec![rates.t.first().copied().unwrap_or(0.0)],
         bias_knots_rad_s: vec![b],
         noise_chi2_per_dof: None,
+        noise_inflated_samples: 0,
+        bias_rrw_rad_s_rt_s: None,
+        bias_rrw_learned: false,
+        bias_rrw_interval_rad_s_rt_s: None,
         crb: None,
     })
 }

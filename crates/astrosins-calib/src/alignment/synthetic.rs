@@ -211,7 +211,7 @@ impl SensorSpec {
     }
 
     /// The noise of these sensors as the calibration's noise model (isotropic AS noise, no rate
-    /// growth; the per-increment gyro noise as angle random walk N² = σ²/Tq).
+    /// growth; the per-increment gyro noise as angle random walk N² = σ²/Tq; a constant bias).
     #[must_use]
     pub fn rate_noise(&self) -> RateNoise {
         let v = self.star_noise_rad * self.star_noise_rad;
@@ -220,6 +220,7 @@ impl SensorSpec {
             star_rate_gain_s_per_rad: 0.0,
             gyro_arw2_rad2_s: self.gyro_noise_rad * self.gyro_noise_rad / self.tq_s,
             gyro_quant2_rad2: 0.0,
+            gyro_rrw2_rad2_s3: Some(0.0),
         }
     }
 }
