@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import re
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -53,14 +53,15 @@ class CaseSet:
     note: str = ""
 
 
-# The rigid fit's weightings (label, settings): today's uniform and local weights with their
-# Newey–West σ, and the learned-noise ones; the last is the default.
-VARIANTS: list[tuple[str, cm.CalibrationConfig]] = [
-    ("uniform, Newey–West σ", cm.CalibrationConfig(weighting="uniform")),
-    ("local robust weights, Newey–West σ", cm.CalibrationConfig(weighting="local")),
-    ("learned noise per sample", cm.CalibrationConfig(weighting="per_sample")),
-    ("learned noise, correlated, constant bias", cm.CalibrationConfig(bias_knot_spacing_s=0.0)),
-    ("learned noise, correlated (default)", cm.CalibrationConfig()),
+# The rigid fit's weightings (label, settings, constant bias): the uniform and local weights of the
+# fit before the noise model, with their Newey–West σ, and the learned-noise ones; the last is the
+# default (the bias a random walk whose K is learned from the pass).
+VARIANTS: list[tuple[str, cm.CalibrationConfig, bool]] = [
+    ("uniform, Newey–West σ", cm.CalibrationConfig(weighting="uniform"), False),
+    ("local robust weights, Newey–West σ", cm.CalibrationConfig(weighting="local"), False),
+    ("learned noise per sample", cm.CalibrationConfig(weighting="per_sample"), False),
+    ("learned noise, correlated, constant bias", cm.CalibrationConfig(), True),
+    ("learned noise, correlated, bias random walk (default)", cm.CalibrationConfig(), False),
 ]
 DEFAULT = VARIANTS[-1][0]
 
@@ -73,7 +74,8 @@ class Runs:
     cov: list[np.ndarray] = field(default_factory=list)
     white: list[np.ndarray] = field(default_factory=list)
     crb_const: list[np.ndarray] = field(default_factory=list)
-    crb_knots: list[np.ndarray] = field(default_factory=list)
+    crb_walk: list[np.ndarray] = field(default_factory=list)
+    rrw: list[float] = field(default_factory=list)
     chi2_dof: list[float] = field(default_factory=list)
     failures: list[str] = field(default_factory=list)
 
@@ -153,8 +155,9 @@ def run(sets: list[CaseSet]) -> tuple[dict[tuple[str, str], Runs], dict[tuple[st
                 r.cov.append(np.diag(np.r_[sm, sd] ** 2))
             # ... and the other weightings with the same learned noise (which gives each its bound).
             noise = cm.RateNoiseModel(**default["noise"]) if default["noise"] else None
-            for label, cfg in VARIANTS:
-                rep = default if label == DEFAULT else cm.calibrate_report(tel.gyro, tel.star, cfg, noise)
+            for label, cfg, constant in VARIANTS:
+                nm = replace(noise, gyro_rrw_rad_s_rt_s=0.0) if (noise and constant) else noise
+                rep = default if label == DEFAULT else cm.calibrate_report(tel.gyro, tel.star, cfg, nm)
                 e = rep["rigid"]
                 r = rigid.setdefault((cs.key, label), Runs())
                 if "error" in e:
@@ -165,10 +168,12 @@ def run(sets: list[CaseSet]) -> tuple[dict[tuple[str, str], Runs], dict[tuple[st
                 r.white.append(np.r_[e["scale_error_sigma_white"], e["misalignment_sigma_white_rad"]])
                 crb = cm.crb_sigmas(e)
                 if crb:
-                    for key, out in (("constant_bias", r.crb_const), ("knot_bias", r.crb_knots)):
+                    for key, out in (("constant_bias", r.crb_const), ("bias_random_walk", r.crb_walk)):
                         out.append(np.r_[crb[key]["scale_error"], crb[key]["misalignment_rad"]])
                 if e["noise_chi2_per_dof"] is not None:
                     r.chi2_dof.append(float(e["noise_chi2_per_dof"]))
+                if e["bias_rrw_rad_s_rt_s"] is not None:
+                    r.rrw.append(float(e["bias_rrw_rad_s_rt_s"]) / RAD_PER_ARCSEC)
     return rigid, ests, cal_time / max(cal_runs, 1)
 
 
@@ -207,8 +212,8 @@ def accuracy_table(sets: list[CaseSet], ests: dict[tuple[str, str], Runs]) -> li
 def weighting_table(sets: list[CaseSet], rigid: dict[tuple[str, str], Runs]) -> list[str]:
     lines = [
         "| set | rigid fit weighted by | runs | RMS \\|Δm\\| [ppm] | RMS ΔΔ x/y/z [″] | mean reported 1σ m [ppm] "
-        "/ Δ x/y/z [″] | CRB constant bias: 1σ m [ppm] / Δ x/y/z [″] | CRB bias knots: 1σ m / Δ x/y/z "
-        "| RMS / CRB (knots) m / Δ x/y/z |",
+        "/ Δ x/y/z [″] | CRB constant bias: 1σ m [ppm] / Δ x/y/z [″] | CRB bias random walk: 1σ m / Δ x/y/z "
+        "| RMS / CRB (random walk) m / Δ x/y/z |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
 
@@ -218,14 +223,14 @@ def weighting_table(sets: list[CaseSet], rigid: dict[tuple[str, str], Runs]) -> 
     for cs in sets:
         if cs.key == "E":
             continue
-        for label, _ in VARIANTS:
+        for label, _, _ in VARIANTS:
             r = rigid[(cs.key, label)]
             if not r.err:
                 continue
             rms = _rms(r.err)
             sig = np.mean([np.sqrt(np.diag(c)) for c in r.cov], axis=0) * UNITS
             cc = np.mean(r.crb_const, axis=0) * UNITS
-            ck = np.mean(r.crb_knots, axis=0) * UNITS
+            ck = np.mean(r.crb_walk, axis=0) * UNITS
             lines.append(
                 f"| {cs.key} | {label} | {len(r.err)} | {rms[0]:.2f} | {rms[1]:.2f} / {rms[2]:.2f} / {rms[3]:.2f} "
                 f"| {fmt(sig)} | {fmt(cc)} | {fmt(ck)} | {fmt(rms / ck)} |"
@@ -241,14 +246,14 @@ def _band(dof: int) -> tuple[float, float]:
 def consistency_table(sets: list[CaseSet], rigid: dict[tuple[str, str], Runs]) -> list[str]:
     lines = [
         "| set | reported σ of the rigid fit | runs | NEES (m, Δ) / 4 [95 % band] | MSNE m | MSNE Δx | MSNE Δy "
-        "| MSNE Δz [95 % band] | consistent |",
+        "| MSNE Δz [95 % band] | NEES in its band |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for cs in sets:
         if cs.key == "E":
             continue
         rows: list[tuple[str, list[np.ndarray], list[np.ndarray]]] = [
-            (label, rigid[(cs.key, label)].err, rigid[(cs.key, label)].cov) for label, _ in VARIANTS
+            (label, rigid[(cs.key, label)].err, rigid[(cs.key, label)].cov) for label, _, _ in VARIANTS
         ]
         u = rigid[(cs.key, VARIANTS[0][0])]
         rows.insert(0, ("uniform, white LS (s² N⁻¹: samples independent)", u.err, [np.diag(w**2) for w in u.white]))
@@ -260,23 +265,35 @@ def consistency_table(sets: list[CaseSet], rigid: dict[tuple[str, str], Runs]) -
             msne = np.mean([e**2 / np.diag(c) for e, c in zip(errs, covs, strict=True)], axis=0)
             lo4, hi4 = _band(4 * n)
             lo1, hi1 = _band(n)
-            ok = lo4 <= nees <= hi4 and all(lo1 <= x <= hi1 for x in msne)
+            ok = lo4 <= nees <= hi4
+
+            def cell(x: float, lo: float = lo1, hi: float = hi1) -> str:
+                return f"{x:.2f}" if lo <= x <= hi else f"**{x:.2f}**"
+
+            per = " | ".join(cell(x) for x in msne)
             lines.append(
-                f"| {cs.key} | {label} | {n} | {nees:.2f} [{lo4:.2f}, {hi4:.2f}] | {msne[0]:.2f} | {msne[1]:.2f} "
-                f"| {msne[2]:.2f} | {msne[3]:.2f} [{lo1:.2f}, {hi1:.2f}] | {'yes' if ok else 'no'} |"
+                f"| {cs.key} | {label} | {n} | {cell(nees, lo4, hi4)} [{lo4:.2f}, {hi4:.2f}] | {per} "
+                f"[{lo1:.2f}, {hi1:.2f}] | {'yes' if ok else 'no'} |"
             )
     return lines
 
 
-def chi2_line(sets: list[CaseSet], rigid: dict[tuple[str, str], Runs]) -> str:
-    parts = []
+def model_lines(sets: list[CaseSet], rigid: dict[tuple[str, str], Runs]) -> list[str]:
+    """Per set, the default fit's noise-model check and the learned bias random walk."""
+    lines = [
+        "| set | χ²/dof of the whitened residuals: median (range) | learned bias random walk K [″/s/√s]: median "
+        "(quartiles) |",
+        "|---|---:|---:|",
+    ]
     for cs in sets:
         c = rigid.get((cs.key, DEFAULT))
         if c and c.chi2_dof and cs.key != "E":
-            parts.append(
-                f"{cs.key}: median {np.median(c.chi2_dof):.3f} (range {min(c.chi2_dof):.3f}–{max(c.chi2_dof):.3f})"
+            q1, q2, q3 = np.percentile(c.rrw, [25, 50, 75])
+            lines.append(
+                f"| {cs.key} | {np.median(c.chi2_dof):.3f} ({min(c.chi2_dof):.3f}–{max(c.chi2_dof):.3f}) "
+                f"| {q2:.2g} ({q1:.2g}–{q3:.2g}) |"
             )
-    return "; ".join(parts)
+    return lines
 
 
 def ablation() -> list[str]:
@@ -385,9 +402,7 @@ def main() -> None:
     text = fill(text, "accuracy", [*accuracy_table(sets, ests), "", "Notes:", *notes])
     text = fill(text, "weighting", weighting_table(sets, rigid))
     text = fill(text, "consistency", consistency_table(sets, rigid))
-    text = fill(
-        text, "chi2", [f"χ² per degree of freedom of the whitened residuals (default fit): {chi2_line(sets, rigid)}."]
-    )
+    text = fill(text, "model", model_lines(sets, rigid))
     text = fill(text, "ablation", ablation())
     text = fill(text, "mekf", mekf_effect([1, 2, 3]))
     args.out.write_text(text, encoding="utf-8")

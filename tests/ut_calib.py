@@ -307,3 +307,34 @@ def test_outliers_are_reported_in_the_stats(noise_free):
     cal = cm.calibrate(gyro, StarData.from_arrays(star.t, q))
     assert cal.stats["outliers_rejected"] >= 1
     assert any(abs(t - star.t[400]) < 2.0 for t in cal.stats["outlier_times_s"])
+
+
+def test_cli_calibrate_learns_the_noise_or_takes_it_from_a_config(tmp_path: Path):
+    gyro, star = telemetry(
+        paper_like_motion(2), TRUE_M, TRUE_DELTA, TRUE_BIAS, gyro_noise=0.013 * RAD_PER_ARCSEC,
+        star_noise=0.33 * RAD_PER_ARCSEC, seed=8,
+    )  # fmt: skip
+    io.write_gyro(tmp_path / "gyro.csv", gyro)
+    io.write_star(tmp_path / "star.csv", star)
+    args = ["calibrate", "--gyro", str(tmp_path / "gyro.csv"), "--star", str(tmp_path / "star.csv")]
+    res = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "c.json")])
+    assert res.exit_code == 0, res.output
+    assert "(learned)" in res.output and "Cramér–Rao bound" in res.output
+    cal = cm.read_calibration_json(tmp_path / "c.json")
+    assert cal.stats["sigma_source"] == "noise_model" and cal.stats["noise"]["source"] == "learned"
+    # A configuration's [sensors] table instead (0.33″, 0.013″ per 1/32 s increment, constant bias).
+    conf = tmp_path / "noise.toml"
+    conf.write_text("[sensors]\nstar_noise_arcsec = 0.33\nnoise_arcsec_per_increment = 0.013\ntq_s = 0.03125\n")
+    res = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "c2.json"), "--config", str(conf)])
+    assert res.exit_code == 0, res.output
+    cal2 = cm.read_calibration_json(tmp_path / "c2.json")
+    assert cal2.stats["noise"]["source"] == f"config {conf}"
+    # Both within 4σ of the truth (the same pass, two close noise models).
+    for c in (cal, cal2):
+        assert abs(c.scale_error - TRUE_M) < 4 * c.stats["scale_error_sigma"]
+    # A configuration without [sensors] would silently give the defaults: refused, exit 2, no file.
+    bare = tmp_path / "bare.toml"
+    bare.write_text("[mekf]\n")
+    res = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "c3.json"), "--config", str(bare)])
+    assert res.exit_code == 2 and "[sensors]" in res.output
+    assert not (tmp_path / "c3.json").exists()

@@ -24,7 +24,8 @@ NOISE_FREE_M_TOL = 1e-8
 NOISE_FREE_DELTA_TOL_ARCSEC = 0.01
 # Another parameter set (larger m, Δ, b of other signs): its noise floor is the paper's (≈0.2–0.5″
 # per axis RMS, docs/accuracy-calibration.md), whose 3σ tail reaches ≈1.1″ on one run in ten.
-# The check there is the goal for m and statistical consistency for Δ: within 4 reported σ.
+# The check there is the goal for m and statistical consistency for Δ: within 4 reported σ (the
+# consistency over many seeds is tests/val_calib_noise.py).
 CONSISTENCY_SIGMAS = 4.0
 PAPER_SEEDS = [1, 2, 3, 4, 5, 6]
 # The goal holds for the rigid LS (the default) and the paper's estimator; the linear LS of the full
@@ -93,14 +94,21 @@ def test_another_parameter_set():
         assert np.allclose(b, [-2.0, 1.5, 0.5], atol=0.05)  # ″/s: ≈0.01″/s noise, 5σ
 
 
-def test_agile_scenario_is_consistent_with_its_uncertainty():
-    # Another motion, 64 Hz gyro with RRW, rate-dependent AS noise, outages and outliers: no goal
-    # there, but the estimate must agree with the truth within its reported uncertainty.
-    for seed in (301, 302):
-        tel = simulate("agile", seed=seed)
-        cal = cm.calibrate(tel.gyro, tel.star)
-        dm, dd = _errors(tel, {"scale_error": cal.scale_error, "misalignment_rad": cal.misalignment_rad})
-        assert abs(dm) <= CONSISTENCY_SIGMAS * cal.stats["scale_error_sigma_corr"]
-        assert np.all(
-            np.abs(dd) <= CONSISTENCY_SIGMAS * np.asarray(cal.stats["misalignment_sigma_corr_rad"]) / RAD_PER_ARCSEC
-        )
+# The simulator's increments against eq. (1) with S^Δ from scipy (not the core's matrix the
+# estimators use): a transposed S^Δ or a sign error moves the off-diagonal elements of the fitted
+# matrix by 2|Δ| ≈ 2.9e-4; integrating the truth rates by the trapezoid rule leaves ≈ 3e-6.
+INCREMENT_MATRIX_TOL = 3e-5
+
+
+def test_simulated_increments_follow_eq1_with_an_independent_dcm():
+    from scipy.spatial.transform import Rotation
+
+    tel = simulate(None, seed=1, overrides={"gyro.noise_arcsec_per_increment": 0.0})
+    tq = float(tel.meta.tq_s)
+    w = tel.truth.omega  # at t = 0 and at every gyro time
+    x = 0.5 * (w[:-1] + w[1:]) * tq - np.asarray(tel.meta.bias_rad_s) * tq
+    fitted = np.linalg.lstsq(x, tel.gyro.dtheta, rcond=None)[0].T  # dtheta ≈ M x
+    s_delta = Rotation.from_rotvec(tel.meta.misalignment_rad).inv().as_matrix()  # S^Δ = C(Λ^Δ)ᵀ
+    expected = (1.0 - float(tel.meta.scale_error)) * s_delta
+    assert np.max(np.abs(fitted - expected)) < INCREMENT_MATRIX_TOL
+    assert np.max(np.abs(fitted - expected.T)) > 5 * INCREMENT_MATRIX_TOL  # the transposed one differs

@@ -78,8 +78,9 @@ class CalibrationConfig:
     ``iterations``: bias ↔ (m, Δ) alternations at most; ``min_rate_spread_deg_s``: observability
     threshold on the RMS rate spread per direction; ``gyro_rate``: ``"same_filter"`` (the method) or
     ``"increment_mean"`` (plain mean of the increments over To, for comparison only: biased);
-    ``noise_weighting``: weight the rigid least squares by the local noise level (for AS noise that
-    grows with the rate; ≈15–20 % better on the agile scenario, ≈5 % worse on the paper's)."""
+    ``weighting``: one of :data:`WEIGHTINGS` (docs/calibration.md measures each);
+    ``bias_knot_spacing_s``: knots of the bias random walk of the noise-weighted fit (0: a constant
+    bias; the walk's K comes with the noise, or is learned from the pass)."""
 
     sg_half_window: int = 6
     sg_order: int = 5
@@ -370,6 +371,26 @@ def read_calibration_json(path: str | Path) -> Calibration:
                 f"{np.linalg.norm(err) * ARCSEC_PER_RAD:.3g} arcsec"
             )
     return cal
+
+
+def noise_lines(cal: Calibration) -> list[str]:
+    """Human lines on the rigid fit's noise model, its check and the Cramér–Rao bound of the pass."""
+    st = cal.stats
+    noise = st.get("noise")
+    if not noise or st.get("sigma_source") != "noise_model":
+        return ["1σ of the rigid fit: Newey–West from the data (no noise model)"]
+    k = st.get("bias_rrw_rad_s_rt_s")
+    walk = "constant bias" if not k else f"bias random walk {k * ARCSEC_PER_RAD:.2g}″/s/√s"
+    lines = [
+        f"rigid fit weighted by the sensor noise ({noise['source']}), {walk}; 1σ from that model; "
+        f"whitened residuals χ²/dof = {st['noise_chi2_per_dof']:.3f} (1 when the model holds)"
+    ]
+    crb = st.get("crb")
+    if crb:
+        b = crb["bias_random_walk"]
+        d = ", ".join(f"{x * ARCSEC_PER_RAD:.3f}" for x in b["misalignment_rad"])
+        lines.append(f"Cramér–Rao bound of the pass: m ± {b['scale_error'] * 1e6:.2f} ppm, Δ ± ({d})″")
+    return lines
 
 
 def summary_rows(cal: Calibration) -> list[tuple[str, ...]]:

@@ -9,6 +9,7 @@ calibration residuals; docs/calibration.md describes the model and measures it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -74,6 +75,22 @@ class RateNoiseModel:
         cov = tuple((float(c[i, 0]), float(c[i, 1]), float(c[i, 2])) for i in range(3))
         gain = float(h.rate_gain_per_deg_s) if h.rate_gain_significant else 0.0
         return RateNoiseModel(cov, gain, float(ch.noise.arw_rad_rt_s), float(gyro_q), None, source)
+
+    @staticmethod
+    def from_config(path: str | Path) -> RateNoiseModel:
+        """The ``[sensors]`` table of a configuration file (``astrosins characterize --out`` writes one);
+        a file without it is refused (the noise would silently be the defaults)."""
+        from astrosins import _toml as tomllib
+        from astrosins.config import ConfigError, load_config
+        from astrosins.io import read_text
+
+        conf = load_config(path)
+        if "sensors" not in tomllib.loads(read_text(Path(path), ConfigError)):
+            raise ConfigError(
+                f"{path}: no [sensors] table: the calibration takes its noise from it "
+                "(without --config the noise is learned from the telemetry)"
+            )
+        return RateNoiseModel.from_sensor_noise(conf.noise, source=f"config {path}")
 
     def native_kwargs(self) -> dict[str, Any]:
         return {

@@ -354,6 +354,10 @@ def calibrate(
     gyro: Annotated[Path, typer.Option(help="Gyro telemetry.")],
     star: Annotated[Path, typer.Option(help="Star-tracker telemetry.")],
     out: Annotated[Path, typer.Option(help="Calibration JSON to write.")],
+    config: Annotated[
+        Path | None,
+        typer.Option(help="Sensor noise from this file's [sensors] table (default: learned from the telemetry)."),
+    ] = None,
 ) -> None:
     """Offline calibration of the gyro scale error and the IB/AS misalignment."""
     from rich.markup import escape
@@ -365,12 +369,13 @@ def calibrate(
 
     with _user_errors("calibrate"):
         io.check_output_file(out, inputs=(gyro, star))
+        noise = cal_mod.RateNoiseModel.from_config(config) if config is not None else None
         g = io.read_gyro(gyro)
         s = io.read_star(star)
         io.check_same_clock(g, s, gyro, star)
         # The rigid joint least-squares estimate is written; the others are shown beside it.
         try:
-            result = cal_mod.calibrate(g, s, method="rigid")
+            result = cal_mod.calibrate(g, s, method="rigid", noise=noise)
         except cal_mod.CalibrationInputError as exc:
             raise ValueError(f"{gyro if exc.stream == 'gyro' else star}: {exc}") from None
         cal_mod.write_calibration_json(out, result)
@@ -384,7 +389,9 @@ def calibrate(
     Console().print(table)
     obs = result.stats["observability"]
     spread = ", ".join(f"{x * DEG_PER_RAD:.3f}" for x in obs["all_spread_rad_s"])
-    console.print(f"rate spread per principal direction: {spread} °/s; 1σ from the window-correlated LS covariance")
+    console.print(f"rate spread per principal direction: {spread} °/s")
+    for line in cal_mod.noise_lines(result):
+        console.print(escape(line))
     console.print(f"wrote {out}")
 
 

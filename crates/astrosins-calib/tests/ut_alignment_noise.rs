@@ -161,6 +161,10 @@ fn the_as_noise_turns_the_rate_vector_at_low_frequency() {
     assert!(mx > 1.5 * mz, "the turned-rate term is missing: {mx:e} vs {mz:e}");
 }
 
+/// The reported variance with an understated noise model, as a fraction of the true model's: at least
+/// this (the bare ÷ 4 model would report far less where the AS noise dominates).
+const NOT_OPTIMISTIC: f64 = 0.75;
+
 #[test]
 fn the_noise_weighted_fit_reports_its_model_check_and_bounds() {
     // The paper's sensors with their true noise model: the whitened residuals are white with unit
@@ -181,10 +185,12 @@ fn the_noise_weighted_fit_reports_its_model_check_and_bounds() {
     let dof = 3.0 * r.samples as f64;
     let chi2 = r.noise_chi2_per_dof.expect("model");
     assert!((chi2 - 1.0).abs() < 4.0 * (2.0 / dof).sqrt(), "χ²/dof {chi2} over {dof} residuals");
-    // Its covariance is the bound of its own bias model; a constant bias (fewer unknowns) bounds lower.
+    // Its covariance is the bound of its own bias model (× χ²/dof when above 1, the Birge ratio); a
+    // constant bias (fewer unknowns) bounds lower.
     let crb = r.crb.expect("bound");
+    let birge = chi2.max(1.0);
     for i in 0..4 {
-        let rel = (crb.bias_random_walk[i][i] - r.covariance_m_delta[i][i]).abs() / r.covariance_m_delta[i][i];
+        let rel = (birge * crb.bias_random_walk[i][i] - r.covariance_m_delta[i][i]).abs() / r.covariance_m_delta[i][i];
         assert!(
             rel < 1e-6,
             "parameter {i}: bound {} vs covariance {}",
@@ -208,6 +214,31 @@ fn the_noise_weighted_fit_reports_its_model_check_and_bounds() {
     .expect("valid");
     let chi2w = rep.rigid.expect("observable").noise_chi2_per_dof.expect("model");
     assert!((chi2w - 1.0).abs() > 4.0 * (2.0 / dof).sqrt(), "χ²/dof {chi2w} with a wrong model");
+    // A model that understates the AS noise (variance ÷ 4): the local inflation (the normalised
+    // squared residuals exceed 2 everywhere) and the Birge ratio keep the reported covariance from
+    // being optimistic (on this pass it comes out ≈ 3× the true model's variance: conservative, as
+    // the inflation scales the gyro part too), and it stays the model's bound × max(χ²/dof, 1).
+    let low = RateNoise { star_cov_rad2: mat3::scale(&spec.rate_noise().star_cov_rad2, 0.25), ..spec.rate_noise() };
+    let rep = alignment::calibrate(
+        &tel.gyro_t,
+        &tel.gyro_dtheta_rad,
+        &tel.star_t,
+        &tel.star_q,
+        None,
+        &AlignmentConfig::default(),
+        Some(&low),
+    )
+    .expect("valid");
+    let rl = rep.rigid.expect("observable");
+    assert!(rl.noise_inflated_samples > rl.samples / 2, "{} of {} inflated", rl.noise_inflated_samples, rl.samples);
+    let chi2l = rl.noise_chi2_per_dof.expect("model");
+    let crbl = rl.crb.expect("bound");
+    for i in 0..4 {
+        let ratio = rl.covariance_m_delta[i][i] / r.covariance_m_delta[i][i];
+        assert!(ratio > NOT_OPTIMISTIC, "parameter {i}: variance with the ÷ 4 model / true model {ratio}");
+        let own = rl.covariance_m_delta[i][i] / crbl.bias_random_walk[i][i];
+        assert!((own / chi2l.max(1.0) - 1.0).abs() < 1e-6, "parameter {i}: covariance / bound {own}, χ²/dof {chi2l}");
+    }
 }
 
 #[test]

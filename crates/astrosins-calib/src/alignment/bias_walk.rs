@@ -133,12 +133,12 @@ pub fn restricted_deviance(lin: &Linearisation, knots: &[f64], k2: f64) -> Optio
     // With Δ = x − x₀: min (r − JΔ)ᵀΣ⁻¹(r − JΔ) + (x₀ + Δ)ᵀQ(x₀ + Δ) = rᵀΣ⁻¹r + x₀ᵀQx₀ − cᵀ A⁻¹ c,
     // c = g − Q x₀.
     let qx: Vec<f64> = (0..np).map(|i| (0..np).map(|j| q[i][j] * lin.x0[j]).sum()).collect();
-    let c: Vec<Vec<f64>> = (0..np).map(|i| vec![lin.gradient[i] - qx[i]]).collect();
-    let sol = linalg::solve(&a, &c)?;
+    let c: Vec<f64> = (0..np).map(|i| lin.gradient[i] - qx[i]).collect();
+    let (sol, ln_det) = linalg::cholesky_solve_ln_det(&a, &c)?;
     let quad = lin.rwr + lin.x0.iter().zip(&qx).map(|(x, y)| x * y).sum::<f64>()
-        - c.iter().zip(&sol).map(|(u, v)| u[0] * v[0]).sum::<f64>();
+        - c.iter().zip(&sol).map(|(u, v)| u * v).sum::<f64>();
     let rank = 3 * knots.len().saturating_sub(1);
-    Some(quad + linalg::cholesky_ln_det(&a)? + rank as f64 * k2.ln())
+    Some(quad + ln_det + rank as f64 * k2.ln())
 }
 
 /// The K² [rad²/s³] that minimises [`restricted_deviance`] over [K_MIN, K_MAX] (log grid, then
@@ -213,10 +213,9 @@ pub fn step_with(lin: &Linearisation, knots: &[f64], k2: f64) -> Option<Vec<f64>
     let q =
         if knots.len() > 1 && k2 > 0.0 { walk_precision(knots, k2, np, lin.offset) } else { vec![vec![0.0; np]; np] };
     let a: Vec<Vec<f64>> = (0..np).map(|i| (0..np).map(|j| lin.normal[i][j] + q[i][j]).collect()).collect();
-    let c: Vec<Vec<f64>> =
-        (0..np).map(|i| vec![lin.gradient[i] - (0..np).map(|j| q[i][j] * lin.x0[j]).sum::<f64>()]).collect();
-    let d = linalg::solve(&a, &c)?;
-    Some((0..np).map(|i| lin.x0[i] + d[i][0]).collect())
+    let c: Vec<f64> = (0..np).map(|i| lin.gradient[i] - (0..np).map(|j| q[i][j] * lin.x0[j]).sum::<f64>()).collect();
+    let (d, _) = linalg::cholesky_solve_ln_det(&a, &c)?;
+    Some((0..np).map(|i| lin.x0[i] + d[i]).collect())
 }
 
 #[cfg(test)]

@@ -302,9 +302,13 @@ pub fn weighted_rigid_estimate(
     let mut white_r = r.clone();
     chol.whiten(&mut white_r);
     let chi2_dof = white_r.iter().map(|x| x * x).sum::<f64>() / dof;
+    // Residuals noisier than the model throughout: the covariance scaled by χ²/dof when above 1
+    // (Birge 1932, Phys. Rev. 40; the Particle Data Group's scale factor, PDG Review, Introduction
+    // §5.2.2). A right model leaves χ²/dof within ±√(2/dof) (±2 % here) of 1.
+    let birge = chi2_dof.max(1.0);
+    let mut cov: Vec<Vec<f64>> = cov.iter().map(|row| row.iter().map(|x| x * birge).collect()).collect();
     // A learned K is uncertain: the spread of (k, δ) across its likelihood interval is added
     // ((θ(K_hi) − θ(K_lo))/2 as one more 1σ direction).
-    let mut cov = cov;
     let mut rrw_interval = None;
     if learned {
         let lin = linearisation(rates, &knots, &p, &chol);

@@ -44,28 +44,42 @@ pub fn solve(a: &[Vec<f64>], b: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
     Some((0..n).map(|r| (0..k).map(|c| m[r][n + c] / m[r][r]).collect()).collect())
 }
 
-/// `ln det A` of a symmetric positive-definite matrix by its Cholesky factor (Golub & Van Loan,
-/// Alg. 4.2.1): `2 Σ ln L_ii`; `None` when a pivot is not positive.
+/// The Cholesky factor L (row-major, lower) of a symmetric positive-definite matrix (Golub & Van
+/// Loan, Alg. 4.2.1); `None` when a pivot is not positive.
 #[must_use]
-pub fn cholesky_ln_det(a: &[Vec<f64>]) -> Option<f64> {
+pub fn cholesky(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
     let n = a.len();
     let mut l = vec![vec![0.0; n]; n];
-    let mut ln_det = 0.0;
     for i in 0..n {
         for j in 0..=i {
-            let s = a[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
+            let s = a[i][j] - l[i][..j].iter().zip(&l[j][..j]).map(|(x, y)| x * y).sum::<f64>();
             if i == j {
                 if !(s > 0.0 && s.is_finite()) {
                     return None;
                 }
                 l[i][i] = s.sqrt();
-                ln_det += 2.0 * l[i][i].ln();
             } else {
                 l[i][j] = s / l[j][j];
             }
         }
     }
-    Some(ln_det)
+    Some(l)
+}
+
+/// `A⁻¹ b` and `ln det A = 2 Σ ln L_ii` of a symmetric positive-definite A by one factorisation.
+#[must_use]
+pub fn cholesky_solve_ln_det(a: &[Vec<f64>], b: &[f64]) -> Option<(Vec<f64>, f64)> {
+    let l = cholesky(a)?;
+    let n = l.len();
+    let mut y = b.to_vec();
+    for i in 0..n {
+        y[i] = (y[i] - l[i][..i].iter().zip(&y[..i]).map(|(u, v)| u * v).sum::<f64>()) / l[i][i];
+    }
+    for i in (0..n).rev() {
+        let s: f64 = (i + 1..n).map(|k| l[k][i] * y[k]).sum();
+        y[i] = (y[i] - s) / l[i][i];
+    }
+    Some((y, (0..n).map(|i| 2.0 * l[i][i].ln()).sum()))
 }
 
 /// Inverse of a square matrix (see [`solve`]).
@@ -142,4 +156,33 @@ pub fn polar(m: &Mat3) -> Option<(Mat3, Mat3)> {
     // Symmetrise the rounding.
     let p = mat3::scale(&mat3::add(&p, &mat3::transpose(&p)), 0.5);
     Some((r, p))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solve_and_ln_det_against_a_known_factor() {
+        // A = L Lᵀ with a chosen L: det A = Π L_ii² exactly, and A x = b checked by product.
+        let l = [[2.0, 0.0, 0.0, 0.0], [0.5, 1.5, 0.0, 0.0], [-1.0, 0.25, 0.8, 0.0], [0.3, -0.7, 0.1, 1.2]];
+        let n = l.len();
+        let a: Vec<Vec<f64>> =
+            (0..n).map(|i| (0..n).map(|j| (0..n).map(|k| l[i][k] * l[j][k]).sum()).collect()).collect();
+        let b = [1.0, -2.0, 0.5, 3.0];
+        let (x, ln_det) = cholesky_solve_ln_det(&a, &b).expect("positive definite");
+        let expected_ln_det: f64 = (0..n).map(|i| 2.0 * l[i][i].ln()).sum();
+        assert!((ln_det - expected_ln_det).abs() < 1e-12, "{ln_det} vs {expected_ln_det}");
+        for i in 0..n {
+            let ax: f64 = (0..n).map(|j| a[i][j] * x[j]).sum();
+            assert!((ax - b[i]).abs() < 1e-12, "row {i}: {ax} vs {}", b[i]);
+        }
+        // The same solution as the general solver.
+        let bb: Vec<Vec<f64>> = b.iter().map(|v| vec![*v]).collect();
+        let xd = solve(&a, &bb).expect("regular");
+        assert!((0..n).all(|i| (x[i] - xd[i][0]).abs() < 1e-12));
+        // Indefinite (a negative eigenvalue): refused.
+        let bad = vec![vec![1.0, 2.0], vec![2.0, 1.0]];
+        assert!(cholesky_solve_ln_det(&bad, &[1.0, 1.0]).is_none());
+    }
 }
