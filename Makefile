@@ -7,12 +7,12 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 # The fewest tests each runner must execute: a run that collects fewer fails (never passes silently).
-# Kept at ≥ 95 % of the real counts (125 Rust, 261 Python when set): after adding or removing tests,
+# Kept at ≥ 95 % of the real counts (176 Rust, 682 Python when set): after adding or removing tests,
 # read the counts `make test` prints ("cargo test: N tests passed", "pytest: N tests passed") and set
 # each minimum to ceil(0.95 × N). A skipped or ignored test fails unless tests/allowed_skips.txt
 # lists it with its reason.
-MIN_RUST_TESTS   ?= 119
-MIN_PYTHON_TESTS ?= 248
+MIN_RUST_TESTS   ?= 167
+MIN_PYTHON_TESTS ?= 648
 # The oldest and newest Python of requires-python (pyproject.toml), found on PATH or in pyenv.
 TEST_PYTHONS ?= 3.10 3.13
 
@@ -102,6 +102,7 @@ bench-python: $(BIN)/activate
 accuracy: $(BIN)/activate
 	$(BIN)/python scripts/accuracy_table.py --runs 50 --out docs/ACCURACY.md
 	$(BIN)/python scripts/accuracy_sins.py --out docs/accuracy-sins.md --sweep-sg
+	$(BIN)/python scripts/accuracy_paper.py
 	$(BIN)/python scripts/accuracy_baselines.py --out docs/accuracy-baselines.md
 	$(BIN)/python scripts/accuracy_calibration.py --out docs/accuracy-calibration.md
 

@@ -1,6 +1,7 @@
-"""One entry point for every estimator on the same telemetry: SINS, MEKF, rate-gated MEKF, RTS smoother.
+"""One entry point for every estimator on the same telemetry: SINS (ours and the paper's scheme as
+written), MEKF, rate-gated MEKF, RTS smoother.
 
-The estimators themselves live in :mod:`astrosins.sins` (the paper's method) and
+The estimators themselves live in :mod:`astrosins.sins` (the SINS core, both schemes) and
 :mod:`astrosins.baselines` (MEKF, smoother); this module only dispatches and parses user input.
 """
 
@@ -13,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import _native, baselines, sins
+from astrosins import _native, baselines, runreport, sins
 from astrosins.config import EstimatorConfig
 from astrosins.telemetry import Calibration, EstimateData, GyroData, StarData
 from astrosins.validate import checked_inputs
@@ -30,7 +31,12 @@ UNIT_NORM_TOL = 1e-6
 #: ``"mekf-gated"`` is the MEKF updating only while |ω̂| ≤ the SINS's correction threshold
 #: (``SinsConfig.rate_threshold_deg_s`` of the ``[sins]`` table, unless ``[mekf]`` sets
 #: ``max_update_rate_deg_s``): the like-for-like comparison with the SINS (docs/baselines.md §1).
-METHODS = ("sins", "mekf", "mekf-gated", "smoother")
+#: ``"sins-paper"`` is the paper's scheme as written (stationary Luenberger gains, SG-filtered
+#: increments through the pasted cubic, no reset or outlier gate; :func:`astrosins.sins.paper_config`),
+#: ``"sins"`` the project's estimator (docs/sins.md; what each change buys: docs/accuracy-paper.md).
+METHODS = ("sins", "sins-paper", "mekf", "mekf-gated", "smoother")
+#: The methods that run the SINS core (the AS samples are used where they fall, not retimed).
+SINS_METHODS = ("sins", "sins-paper")
 
 
 def parse_quaternion(text: str | Sequence[float]) -> np.ndarray:
@@ -51,21 +57,32 @@ def parse_quaternion(text: str | Sequence[float]) -> np.ndarray:
 def _retime_targets(gyro: GyroData, star: StarData, to_grid_s: float | None) -> tuple[np.ndarray, np.ndarray]:
     """(targets, mask): the gyro-clock instant each star row goes to and whether it is carried there."""
     tg = np.asarray(gyro.t, dtype=np.float64)
-    ts = np.asarray(star.t, dtype=np.float64)
     tq = float(gyro.tq_s)
     t_start = float(tg[0]) - tq
+    # The gyro-clock instants: the sample times, and t_gyro[0] − Tq where the first increment starts.
+    nodes = np.concatenate([[t_start], tg])
+    return retime_targets(nodes, (t_start, float(tg[-1])), star, tq, to_grid_s)
+
+
+def retime_targets(
+    nodes: np.ndarray, span: tuple[float, float], star: StarData, tq_s: float, to_grid_s: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`retime_star`'s targets and mask for the star rows against gyro-clock ``nodes`` (all of
+    them, or a run of consecutive ones bracketing every row) of a gyro record spanning
+    ``span`` = (t_gyro[0] − Tq, t_gyro[−1])."""
+    ts = np.asarray(star.t, dtype=np.float64)
+    t_start, t_end = span
     if to_grid_s is None:
-        # The nearest gyro-clock instant: a sample time, or t_gyro[0] − Tq where the first increment starts.
-        nodes = np.concatenate([[t_start], tg])
+        # The nearest gyro-clock instant.
         i = np.clip(np.searchsorted(nodes, ts), 1, len(nodes) - 1)
         target = np.where(np.abs(ts - nodes[i - 1]) <= np.abs(nodes[i] - ts), nodes[i - 1], nodes[i])
         near = np.ones(len(ts), dtype=bool)
     else:
         # The SINS's To grid t_gyro[0] − Tq + k·To; only when within Tq/2 of τ (else: the SINS's own handling).
         target = t_start + np.round((ts - t_start) / to_grid_s) * to_grid_s
-        near = np.abs(target - ts) <= 0.5 * tq
+        near = np.abs(target - ts) <= 0.5 * tq_s
     norm_ok = np.abs(np.linalg.norm(star.q, axis=1) - 1.0) <= UNIT_NORM_TOL
-    inside = (ts >= t_start) & (ts <= tg[-1]) & (target >= t_start) & (target <= tg[-1])
+    inside = (ts >= t_start) & (ts <= t_end) & (target >= t_start) & (target <= t_end)
     off = np.abs(target - ts) > ON_CLOCK_TOL_S
     mask = near & off & inside & np.asarray(star.valid, dtype=bool) & norm_ok & np.isfinite(ts)
     return target, mask
@@ -129,8 +146,11 @@ def run(
     calibration: Calibration | None = None,
     initial_quaternion: np.ndarray | None = None,
     info: dict[str, Any] | None = None,
+    report: bool = True,
 ) -> EstimateData:
-    """Runs ``method`` (one of :data:`METHODS`) on the telemetry.
+    """Runs ``method`` (one of :data:`METHODS`) on the telemetry; the estimate carries its run
+    report in ``.report`` (:class:`astrosins.runreport.RunReport`: counts, noise used and its
+    source, NIS, warnings; ``report=False`` skips its checks, e.g. to time the estimator alone).
 
     Star time tags not on the gyro clock (tracker exposure instants) are first carried onto it by
     :func:`retime_star`: to the nearest gyro sample for the MEKF and smoother, to the SINS's To grid
@@ -143,7 +163,7 @@ def run(
     n_retimed = 0
     # The SINS uses every AS sample where it falls (carried to the next gyro node with its own
     # integration); the MEKF and smoother update at gyro samples, so theirs are retimed first.
-    if method != "sins" and star is not None and len(star) and len(gyro) >= 2:
+    if method not in SINS_METHODS and star is not None and len(star) and len(gyro) >= 2:
         to_grid = None
         n_retimed = int(np.count_nonzero(_retime_targets(gyro, star, to_grid)[1]))
         if n_retimed:
@@ -151,22 +171,58 @@ def run(
             log.info("%s: %d star samples retimed onto the gyro clock", method, n_retimed)
     if info is not None:
         info["retimed"] = n_retimed
-    if method == "sins":
-        return sins.run_sins(
+    if method in SINS_METHODS:
+        sins_cfg = sins.SinsConfig.from_toml(config.sins)
+        if method == "sins-paper":
+            sins_cfg = sins.paper_config(gyro, star, sins_cfg)
+        est, counters = sins.run_sins_with_counters(
+            gyro, star, sins_cfg, noise=config.noise, calibration=calibration, initial_quaternion=initial_quaternion
+        )
+        est = replace(est, method=method)
+        outcome = runreport.sins_outcome(counters, runreport.last_bias(est)) if report else None
+    else:
+        if star is None:
+            raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
+        res = baselines.run_mekf_detailed(
             gyro,
             star,
-            sins.SinsConfig.from_toml(config.sins),
+            mekf_config(method, config),
             noise=config.noise,
             calibration=calibration,
-            initial_quaternion=initial_quaternion,
+            smooth=method == "smoother",
         )
-    if star is None:
-        raise ValueError(f"--method {method} needs a star file (only the SINS propagates without one)")
+        est = res.estimate
+        outcome = None
+        if report:
+            tally = runreport.StarTally()
+            tally.add(res.nis, res.outcome)
+            last_sigma = res.sigma_bias[-1] if len(res.sigma_bias) else None
+            outcome = runreport.mekf_outcome(tally, len(gyro), runreport.last_bias(est), last_sigma)
+    if outcome is None:
+        return est
+    rep = runreport.build(
+        method,
+        runreport.PassCounts.of(gyro, star, est),
+        gyro,
+        star,
+        outcome,
+        noise=config.noise,
+        noise_source=config.source,
+        calibration=calibration,
+        retimed=n_retimed,
+        notes=config.notes,
+    )
+    return replace(est, report=rep)
+
+
+def mekf_config(method: str, config: EstimatorConfig) -> baselines.MekfConfig:
+    """The ``[mekf]`` configuration of ``method`` (``mekf``, ``mekf-gated``, ``smoother``): the head
+    noise and rate gain of ``[sensors]`` unless ``[mekf]`` sets them, the SINS's rate gate for
+    ``mekf-gated``."""
     cfg = _mekf_with_sensor_heads(baselines.MekfConfig.from_toml(config.mekf), config)
     if method == "mekf-gated" and cfg.max_update_rate_deg_s is None:
         cfg = replace(cfg, max_update_rate_deg_s=sins.SinsConfig.from_toml(config.sins).rate_threshold_deg_s)
-    run_fn = baselines.run_smoother if method == "smoother" else baselines.run_mekf
-    return run_fn(gyro, star, cfg, noise=config.noise, calibration=calibration)
+    return cfg
 
 
 def _mekf_with_sensor_heads(cfg: Any, config: EstimatorConfig) -> Any:

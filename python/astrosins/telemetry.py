@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,7 +17,28 @@ from numpy.typing import NDArray
 from astrosins import _native
 from astrosins.units import ARCSEC_PER_RAD
 
+if TYPE_CHECKING:  # the report is made by a module above this one; only its type is named here
+    from astrosins.runreport import RunReport
+
 F64 = NDArray[np.float64]
+
+
+def mean_period(t: F64) -> float:
+    """The sampling period of increasing time tags: the span over the number of periods in it, each
+    spacing counted as the whole number of median spacings it holds (a gap of k missing samples is
+    k + 1 periods). Tags on a large epoch are quantized (float64 steps of 2.4e-7 s at Unix time
+    1.7e9 s), so one spacing, and their median, is only known to that step — 1e-5 of a 50 Hz period,
+    0.23 ms of clock drift over 240 s; the span over N periods to that step / N. NaN for fewer than
+    two tags; the median itself when it is not positive."""
+    t = np.asarray(t, dtype=np.float64)
+    if len(t) < 2:
+        return float("nan")
+    d = np.diff(t)
+    med = float(np.median(d))
+    if not med > 0:
+        return med
+    periods = float(np.sum(np.rint(d / med)))
+    return float((t[-1] - t[0]) / periods) if periods > 0 else med
 
 
 @dataclass(frozen=True)
@@ -32,8 +53,8 @@ class GyroData:
 
     @property
     def tq_s(self) -> float:
-        """Sampling period Tq [s] (median spacing of the time tags)."""
-        return float(np.median(np.diff(self.t))) if len(self.t) > 1 else float("nan")
+        """Sampling period Tq [s]: :func:`mean_period` of the time tags."""
+        return mean_period(self.t)
 
 
 @dataclass(frozen=True)
@@ -88,6 +109,9 @@ class EstimateData:
     #: Per row: False where the estimator cannot vouch for the estimate (DESIGN.md §3 ``quality``:
     #: a gyro saturation not yet followed by a re-acquisition); None when the method has no flag.
     quality: NDArray[np.bool_] | None = None
+    #: What the run that made it saw and what a user must know (:class:`astrosins.runreport.RunReport`,
+    #: set by :func:`astrosins.estimate.run`); None for an estimate read from a file.
+    report: RunReport | None = field(default=None, compare=False, repr=False)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -313,14 +337,25 @@ class SensorNoise:
     ``rrw_rad_s_rt_s``: gyro rate random walk [rad/s/√s] (bias drift);
     ``star_noise_rad``: AS noise, 1σ per axis [rad] (combined quaternion);
     ``star_heads``: per-head noise ``(head index, q_bh, 1σ about the head axes ["])`` for the MEKF
-    (``[mekf.heads.N]`` layout, z = boresight); ``star_rate_noise_gain_per_deg_s``: k of
-    σ(ω) = σ(1 + k|ω|[°/s]) (0 = off)."""
+    and the SINS (``[mekf.heads.N]`` layout, z = boresight; :meth:`star_noise_rows`);
+    ``star_rate_noise_gain_per_deg_s``: k of σ(ω) = σ(1 + k|ω|[°/s]) (0 = off)."""
 
     arw_rad_rt_s: float
     rrw_rad_s_rt_s: float
     star_noise_rad: float
     star_heads: tuple[tuple[int, tuple[float, float, float, float], tuple[float, float, float]], ...] = ()
     star_rate_noise_gain_per_deg_s: float = 0.0
+
+    def star_noise_rows(self, star: StarData) -> F64:
+        """(M, 3, 3) body-axes AS noise covariance of each star row [rad²]: the row's head's
+        ``C_h diag(σ²) C_hᵀ`` when ``star_heads`` has that head, the isotropic ``σ_st² I`` otherwise."""
+        r = np.broadcast_to(np.eye(3) * self.star_noise_rad**2, (len(star), 3, 3)).copy()
+        for idx, q_bh, sigma_arcsec in self.star_heads:
+            rows = star.head == idx
+            if rows.any():
+                sigma = np.asarray([sigma_arcsec], dtype=np.float64) / ARCSEC_PER_RAD
+                r[rows] = _native.head_noise_body(np.asarray([q_bh], dtype=np.float64), sigma)[0]
+        return r
 
     @staticmethod
     def paper_default() -> SensorNoise:

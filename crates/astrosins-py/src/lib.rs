@@ -9,6 +9,9 @@ mod baselines;
 mod calib;
 mod math;
 mod noise;
+mod observer;
+mod rates;
+mod residual;
 mod retime;
 mod sim;
 mod sins;
@@ -24,6 +27,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     baselines::register(m)?;
     calib::register(m)?;
     retime::register(m)?;
+    rates::register(m)?;
+    observer::register(m)?;
     noise::register(m)?;
+    residual::register(m)?;
     Ok(())
 }

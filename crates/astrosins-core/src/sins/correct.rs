@@ -31,7 +31,7 @@ use crate::correct::luenberger::{Correction, CovarianceModel, Luenberger, NoiseM
 use crate::math::{error_vector, mat3, vec3, Mat3, Quat, Vec3, RAD_PER_DEG};
 use crate::ring::Ring;
 use crate::sins::config::SinsConfig;
-use crate::sins::output::Counters;
+use crate::sins::output::{Counters, NisStats};
 
 /// AS samples held until the integration reaches them.
 pub const STAR_CAPACITY: usize = 32;
@@ -46,6 +46,10 @@ pub const REACQUIRE_GROSS_FACTOR: f64 = 10.0;
 /// MEKF's restart rule).
 pub const REACQUIRE_AFTER_REJECTIONS: u32 = 20;
 
+/// Two instants within this many float64 steps (ulp) of their magnitude are the same: a star tag and
+/// a gyro node computed as t_start + g·Tq agree to a few ulp on any epoch.
+pub const TIME_ULPS: f64 = 8.0;
+
 /// A valid AS sample waiting for the integration: measured attitude at `t_s`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Star {
@@ -53,6 +57,17 @@ pub struct Star {
     pub t_s: f64,
     /// Measured body-to-inertial attitude (unit).
     pub q: Quat,
+    /// Its noise covariance in body axes [rad²] (a head's anisotropic noise), or None: σ_st² I.
+    pub r_body: Option<Mat3>,
+}
+
+/// An AS sample carried to its node: the measured attitude there and its noise covariance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measured {
+    /// Measured attitude at the node.
+    pub q: Quat,
+    /// Body-axes noise covariance [rad²], or None: σ_st² I.
+    pub r_body: Option<Mat3>,
 }
 
 /// The AS samples of one node, in time order.
@@ -84,19 +99,21 @@ pub enum StarRefusal {
     BadQuaternion,
     /// The estimator has already passed its time.
     Late,
+    /// Its noise covariance is not finite or not positive.
+    BadNoise,
 }
 
 /// What the correction stage sees at a node.
 #[derive(Clone, Copy, Debug)]
-pub struct NodeInput {
+pub struct NodeInput<'a> {
     /// Node time [s].
     pub t_s: f64,
     /// Rotation of the step that reached the node (identity for the first node of a stretch).
     pub dq: Quat,
     /// The first node of a stretch (no time update).
     pub first: bool,
-    /// The AS attitudes carried to the node.
-    pub measured: [Option<Quat>; STARS_PER_NODE],
+    /// The AS samples carried to the node.
+    pub measured: &'a [Option<Measured>],
 }
 
 /// The attitude the correction acts on: Λ̂ at the node and whether it is known yet.
@@ -141,6 +158,8 @@ pub struct CorrectionStage {
     acc_nodes: usize,
     /// Nodes between time updates without AS samples.
     cadence: usize,
+    /// NIS of the judged and used AS samples (the run report's consistency check).
+    nis: NisStats,
 }
 
 impl CorrectionStage {
@@ -156,7 +175,8 @@ impl CorrectionStage {
             cfg.initial_bias_sigma_rad_s,
             cfg.initial_bias_rad_s,
         )
-        .with_model(cfg.covariance);
+        .with_model(cfg.covariance)
+        .with_chi2_gate(cfg.gate_chi2);
         Self {
             observer,
             forecast: Forecast::new(cfg.forecast_window_s, cfg.forecast_z),
@@ -182,6 +202,7 @@ impl CorrectionStage {
             acc_dt_s: 0.0,
             acc_nodes: 0,
             cadence: cadence.max(1),
+            nis: NisStats::default(),
         }
     }
 
@@ -197,6 +218,12 @@ impl CorrectionStage {
         self.observer.bias_rad_s()
     }
 
+    /// NIS of the AS samples judged so far (module docs of [`NisStats`]).
+    #[must_use]
+    pub fn nis_stats(&self) -> NisStats {
+        self.nis
+    }
+
     /// AS samples lost: queue full (`.0`), and samples no node could use (before the first node of a
     /// stretch, or left behind by a restart, `.1`).
     #[must_use]
@@ -205,7 +232,7 @@ impl CorrectionStage {
     }
 
     /// Queues a valid AS sample measured at `t_s`.
-    pub fn push_star(&mut self, t_s: f64, q_meas: Quat) -> Result<(), StarRefusal> {
+    pub fn push_star(&mut self, t_s: f64, q_meas: Quat, r_body: Option<Mat3>) -> Result<(), StarRefusal> {
         let nq = q_meas.norm();
         if !(t_s.is_finite() && q_meas.is_finite() && (nq - 1.0).abs() <= self.quat_norm_tol) {
             return Err(StarRefusal::BadQuaternion);
@@ -214,7 +241,11 @@ impl CorrectionStage {
         if t_s <= self.processed_t {
             return Err(StarRefusal::Late);
         }
-        let _ = self.stars.push(Star { t_s, q });
+        let r_ok = r_body.is_none_or(|r| r.iter().flatten().all(|x| x.is_finite()) && mat3::trace(&r) > 0.0);
+        if !r_ok {
+            return Err(StarRefusal::BadNoise);
+        }
+        let _ = self.stars.push(Star { t_s, q, r_body });
         Ok(())
     }
 
@@ -222,7 +253,9 @@ impl CorrectionStage {
     /// None for the first node of a stretch, which takes only samples at its own time) up to the
     /// node, in time order. Older samples are counted as lost.
     pub fn stars_for_node(&mut self, t_prev_s: Option<f64>, t_node_s: f64) -> NodeStars {
-        let eps = 1e-6 * self.tq_s;
+        // Same instant: within 1e-6 Tq, or a few float64 steps of the time tag where those are
+        // coarser (2.4e-7 s at Unix time 1.7e9 s; tags on any epoch, DESIGN.md §3).
+        let eps = (1e-6 * self.tq_s).max(TIME_ULPS * f64::EPSILON * libm::fabs(t_node_s));
         let lower = t_prev_s.map_or(t_node_s - eps, |t| t + eps);
         self.processed_t = t_node_s + eps;
         let mut out = NodeStars::EMPTY;
@@ -243,11 +276,12 @@ impl CorrectionStage {
         out
     }
 
-    /// The AS noise covariance of a sample taken at body rate `omega` [rad/s]: σ_st²(1 + k|ω|)² I
+    /// The AS noise covariance of a sample taken at body rate `omega` [rad/s]: its own `r_body` (a
+    /// head's) or σ_st² I, times (1 + k|ω|)²
     /// (rate-dependent noise, k per °/s) plus σ_t² ω ωᵀ (time-tag error σ_t: the attitude moves by
     /// ω·δt while the tag is wrong by δt). Exactly the configured σ_st² I when both are zero.
-    fn star_noise_at(&self, omega: Vec3) -> Mat3 {
-        let base = self.observer.star_noise();
+    fn star_noise_at(&self, omega: Vec3, r_body: Option<Mat3>) -> Mat3 {
+        let base = r_body.unwrap_or_else(|| self.observer.star_noise());
         if self.star_rate_gain_per_deg_s == 0.0 && self.star_time_sigma_s == 0.0 {
             return base;
         }
@@ -271,15 +305,14 @@ impl CorrectionStage {
     /// Returns true when the attitude was corrected or reset at the node.
     pub fn at_node(
         &mut self,
-        node: &NodeInput,
+        node: &NodeInput<'_>,
         omega_raw: impl FnOnce() -> Vec3,
         att: &mut Attitude,
         counters: &mut Counters,
     ) -> bool {
-        let NodeInput { t_s: t, dq, first, measured } = node;
-        let (t, first) = (*t, *first);
+        let NodeInput { t_s: t, dq, first, measured } = *node;
         if !first {
-            self.acc_dq = self.acc_dq.mul(dq);
+            self.acc_dq = self.acc_dq.mul(&dq);
             self.acc_dt_s += self.tq_s;
             self.acc_nodes += 1;
         }
@@ -297,17 +330,17 @@ impl CorrectionStage {
         if has_star {
             let omega = vec3::add(omega_raw(), self.observer.bias_rad_s());
             let rate = vec3::norm(omega);
-            let r = self.star_noise_at(omega);
-            for qm in measured.iter().flatten() {
+            for m in measured.iter().flatten() {
+                let r = self.star_noise_at(omega, m.r_body);
                 let used = if !att.known {
-                    att.q = *qm;
+                    att.q = m.q;
                     att.known = true;
                     self.observer.reset_attitude_with(&r);
                     self.force_reacquire = false;
                     counters.resets += 1;
                     true
                 } else if rate <= self.rate_threshold_rad_s {
-                    self.correct_with(t, *qm, &r, att, counters)
+                    self.correct_with(t, m.q, &r, att, counters)
                 } else {
                     false
                 };
@@ -331,21 +364,27 @@ impl CorrectionStage {
     fn correct_with(&mut self, t: f64, qm: Quat, r: &Mat3, att: &mut Attitude, counters: &mut Counters) -> bool {
         let gap = self.force_reacquire || (t - self.last_correction_t > self.gap_reset_s && self.ever_corrected);
         let delta = error_vector(&att.q, &qm);
+        // Before any update: the innovation covariance P11 + R of this sample.
+        let nis = self.observer.nis_with(delta, r);
         // Coupled covariance: the first sample after a gap is a Kalman update of the propagated
         // covariance if it passes its gate (its P12 carries the drift's bias information).
         let kalman_after_gap = gap
             && !self.force_reacquire
             && self.observer.model() == CovarianceModel::Coupled
             && self.gap_update_chi2 > 0.0
-            && self.observer.nis_with(delta, r) <= self.gap_update_chi2;
+            && nis <= self.gap_update_chi2;
         if kalman_after_gap && self.apply(t, delta, qm, r, att, counters) {
+            self.nis.record(nis, true);
             self.reset_candidate = None;
             return true;
         }
         if gap {
+            self.nis.record(nis, false);
             return self.reset_after_gap(delta, qm, r, att, counters);
         }
-        if self.apply(t, delta, qm, r, att, counters) {
+        let used = self.apply(t, delta, qm, r, att, counters);
+        self.nis.record(nis, used);
+        if used {
             self.reset_candidate = None;
             self.rejections = 0;
             return true;
