@@ -4,8 +4,10 @@
   samples (|ω̂| ≤ 0.5 °/s), and the SINS's default observer is the MEKF's error-state filter
   (coupled covariance, docs/sins.md): their bias RMS agree by construction, so the test checks that
   the construction holds — the two differ only by the integration and the output rows;
-- ``agile`` with the *estimated* calibration (3–8″ misalignment error left): the ungated MEKF absorbs
-  the residual calibration error × maneuver rate into b̂ (DESIGN.md §7); the gated one does not.
+- ``agile`` with a calibration estimated by the uniformly weighted rigid fit (3–5″ misalignment error
+  left on some axis; the default fit, weighted by the learned noise, leaves ≈ 1″ and the ungated MEKF
+  then absorbs little, docs/accuracy-calibration.md): the ungated MEKF absorbs the residual
+  calibration error × maneuver rate into b̂ (DESIGN.md §7); the gated one does not.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from astrosins import metrics
-from astrosins.calibrate import calibrate
+from astrosins.calibrate import CalibrationConfig, calibrate
 from astrosins.config import EstimatorConfig, calibration_from_telemetry, noise_from_telemetry
 from astrosins.estimate import run
 from astrosins.simulate import simulate
@@ -60,7 +62,8 @@ def test_gated_mekf_bias_is_far_below_the_ungated_on_agile() -> None:
     rows = []
     for seed in AGILE_SEEDS:
         tel = simulate("agile", seed=seed)
-        rows.append(_bias_pct(tel, calibrate(tel.gyro, tel.star), ("mekf", "mekf-gated")))
+        uniform = calibrate(tel.gyro, tel.star, config=CalibrationConfig(weighting="uniform"))
+        rows.append(_bias_pct(tel, uniform, ("mekf", "mekf-gated")))
     r = np.asarray(rows)
     ungated, gated = r[:, 0], r[:, 1]
     assert gated.max() <= AGILE_GATED_MAX_PCT, gated
