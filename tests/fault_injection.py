@@ -267,7 +267,7 @@ FAULTS: tuple[Fault, ...] = (
         saturation_known_limit,
         ("sins", "mekf", "mekf-gated", "smoother"),
     ),
-    Fault("gyro gap (short)", f"{SHORT_GAP_SAMPLES} increments lost", gap_short),
+    Fault("gyro gap (short)", f"{SHORT_GAP_SAMPLES} increments lost", gap_short, warning="lost gyro increments"),
     Fault("gyro gap (long)", f"{LONG_GAP_S:g} s of increments lost", gap_long),
     Fault(
         "star time-tag jitter",

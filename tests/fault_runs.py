@@ -66,7 +66,11 @@ def _estimate(method: str, tel: Telemetry, f: fi.Faulted, cal: Calibration) -> t
     est = estimate.run(
         method, f.gyro, f.star, config=conf, calibration=cal, initial_quaternion=f.initial_quaternion, info=info
     )
-    return fi.figures(est, tel), list(learned.warnings), dict(info.get("counters", {}))
+    # The run report's warnings that name a fault of the catalogue (its other checks, e.g. the NIS
+    # band, are judged by their own tests).
+    names = [x.warning for x in fi.FAULTS if x.warning]
+    told = [w for w in (est.report.warnings if est.report else ()) if any(n in w for n in names)]
+    return fi.figures(est, tel), [*learned.warnings, *told], dict(info.get("counters", {}))
 
 
 @functools.cache
