@@ -182,7 +182,7 @@ pub struct SinsStream {
     unflagged: Option<(f64, f64)>,
 }
 
-/// Estimates held while unconfirmed at most (≈ 1.8 h at Tp = 0.1 s, 40 MB): beyond, the oldest are
+/// Estimates held while unconfirmed at most (≈ 1.8 h at Tp = 0.1 s, ≈ 7 MB of 112-byte estimates): beyond, the oldest are
 /// returned unflagged and a later supersession of them is reported (`SinsStream.unflagged`).
 const MAX_HELD_ROWS: usize = 1 << 16;
 
