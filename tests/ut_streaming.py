@@ -18,7 +18,7 @@ import pytest
 from typer.testing import CliRunner
 
 from astrosins import baselines, characterize, csvtext, estimate, io, simulate, sins, streaming, streams
-from astrosins.baselines import GyroGapError, merge_heads
+from astrosins.baselines import merge_heads
 from astrosins.cli import app
 from astrosins.config import EstimatorConfig, noise_from_telemetry
 from astrosins.telemetry import EstimateData, GyroData, StarData, Telemetry
@@ -114,7 +114,7 @@ def assert_same_rows(a: EstimateData, b: EstimateData, what: str) -> None:
         assert (x is None) == (y is None), f"{what}: {name}"
         if x is not None:
             assert np.array_equal(x, y), (
-                f"{what}: {name} differs (max {np.max(np.abs(x - y)) if x.shape == y.shape else x.shape})"
+                f"{what}: {name} differs (at {np.nonzero(x != y)[0][:5] if x.shape == y.shape else x.shape})"
             )
 
 
@@ -138,7 +138,7 @@ def test_streamed_rows_are_the_whole_array_rows_bit_for_bit(method: str, stars: 
 @pytest.mark.parametrize("method", ["sins", "mekf"])
 def test_a_gap_across_two_chunks(method: str) -> None:
     # Rows lost across a chunk boundary: the SINS fills a short gap and restarts after a long one,
-    # as on the whole arrays; the MEKF refuses the gap with the same row number.
+    # the MEKF bridges both (rows flagged until the attitude is re-acquired), as on the whole arrays.
     tel = agile()
     conf = EstimatorConfig(noise=noise_from_telemetry(tel))
     keep = np.ones(len(tel.gyro), dtype=bool)
@@ -146,16 +146,13 @@ def test_a_gap_across_two_chunks(method: str) -> None:
     keep[12000:12040] = False  # 40 increments (0.6 s > To): a restart
     gyro = GyroData(tel.gyro.t[keep], tel.gyro.dtheta[keep])
     cuts = [4999, 5000, 5001, 11999, 12000, 12001, 7000]
-    if method == "sins":
-        whole = estimate.run("sins", gyro, tel.star, config=conf)
-        assert_same_rows(feed(stream_for("sins", gyro, tel.star, conf), gyro, tel.star, cuts), whole, "sins with gaps")
-        return
-    with pytest.raises(GyroGapError) as exc_whole:
-        estimate.run("mekf", gyro, tel.star, config=conf)
-    with pytest.raises(GyroGapError) as exc_stream:
-        feed(stream_for("mekf", gyro, tel.star, conf), gyro, tel.star, [4999])
-    assert str(exc_stream.value) == str(exc_whole.value)
-    assert exc_whole.value.row == 5001  # the first row after the gap (index 5000), counted from 1
+    whole = estimate.run(method, gyro, tel.star, config=conf)
+    assert_same_rows(feed(stream_for(method, gyro, tel.star, conf), gyro, tel.star, cuts), whole, f"{method} with gaps")
+    if method == "mekf":
+        assert whole.quality is not None
+        first_after = int(np.searchsorted(whole.t, gyro.t[11999], side="right"))
+        assert not whole.quality[first_after], "the first row after the gap is flagged (attitude not re-acquired)"
+        assert whole.quality[-100:].all(), "re-acquired by the end"
 
 
 @pytest.fixture(scope="module")
@@ -319,3 +316,26 @@ def test_process_memory_of_the_smoother_does_not_grow_with_gyro_samples(
                            capture_output=True, text=True, check=True)  # fmt: skip
         peaks.append(int(r.stdout.split()[-1]) / 1024)  # ru_maxrss is in KiB on Linux
     assert peaks[1] - peaks[0] < RSS_GROWTH_MB, peaks
+
+
+@pytest.mark.parametrize("method", ["sins", "mekf", "smoother"])
+def test_flags_set_after_the_fact_reach_the_streamed_rows(method: str) -> None:
+    # A misidentified start (the first 2 s of star samples one 20° rotation off): the re-acquisition
+    # from the good samples flags the rows before it — rows a stream has already completed. The
+    # streams hold their rows until the star tracker confirms them, so the streamed flags are the
+    # whole-array ones bit for bit, in one-row chunks around the re-acquisition too.
+    import fault_injection as fi
+
+    tel = simulate.simulate("agile", seed=1)  # not a seed whose quantized increments look saturated
+    f = fi.misidentified_start(tel, np.random.default_rng(11))
+    conf = EstimatorConfig(noise=noise_from_telemetry(tel))
+    whole = estimate.run(method, f.gyro, f.star, config=conf)
+    assert whole.quality is not None
+    start = whole.t < f.star.t[0] + fi.MISIDENTIFIED_S + 2.0
+    flagged = np.nonzero(~whole.quality & start)[0]
+    assert len(flagged) > 0, "the rows before the re-acquisition are flagged"
+    g_end = int(np.searchsorted(f.gyro.t, whole.t[flagged[-1]]))
+    cuts = [*range(1, 40), *range(max(g_end - 20, 41), g_end + 20), 3000, 7000]
+    stream = stream_for(method, f.gyro, f.star, conf)
+    assert_same_rows(feed(stream, f.gyro, f.star, cuts), whole, f"{method}, misidentified start")
+    assert stream.unflagged is None

@@ -61,6 +61,8 @@ class SinsStream:
     ) -> _SinsRows: ...
     def finish(self) -> _SinsRows: ...
     def counters(self) -> dict[str, float]: ...
+    @property
+    def unflagged(self) -> tuple[float, float] | None: ...
 
 def sins_stream(
     *,
@@ -121,6 +123,7 @@ class MekfStream:
     ) -> dict[str, Any]: ...
     def finish(self) -> dict[str, Any]: ...
     def pop_smoothed(self, max_rows: int) -> dict[str, Any]: ...
+    def counters(self) -> dict[str, int]: ...
     @property
     def core_s(self) -> float: ...
     @property
@@ -145,6 +148,9 @@ def mekf_stream(
     max_consecutive_rejections: int,
     max_update_rate_rad_s: float,
     star_rate_noise_gain_per_deg_s: float,
+    star_time_sigma_s: float,
+    max_angular_accel_rad_s2: float,
+    gyro_rate_limit_rad_s: float,
     q0: Sequence[float] | None,
     tp_s: float | None,
     smooth: bool,
@@ -258,6 +264,17 @@ def star_noise(
     arw2_var: float,
     quant2_rad2: float,
 ) -> dict[str, Any]: ...
+def star_time_offset(
+    t_gyro: NDArray[np.float64],
+    dtheta: NDArray[np.float64],
+    t_star: NDArray[np.float64],
+    q_star: NDArray[np.float64],
+    *,
+    scale_error: float,
+    misalignment_rad: Sequence[float],
+    tq_s: float,
+    star_sigma_rad: float,
+) -> dict[str, Any] | None: ...
 
 # --- rate residuals (crates/astrosins-py/src/residual.rs)
 def star_rate_residuals(

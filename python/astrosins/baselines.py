@@ -37,21 +37,6 @@ CHI2_3DOF_999: float = float(_native.CHI2_3DOF_999)
 CORE_DEFAULTS: dict[str, Any] = dict(_native.mekf_defaults())
 #: A head's default noise: the combined AS noise of the paper's scenario, on every axis.
 DEFAULT_HEAD_NOISE_ARCSEC = from_si(SensorNoise.paper_default().star_noise_rad, ARCSEC_PER_RAD)
-#: Consecutive gyro rows more than this many Tq apart are a gap (lost increments): refused.
-GYRO_GAP_FACTOR = 1.5
-
-
-class GyroGapError(ValueError):
-    """Consecutive gyro rows more than :data:`GYRO_GAP_FACTOR` Tq apart (lost increments). ``row`` is
-    1-based like :mod:`astrosins.io` (row 1 = the first data row); the message has no file name, so a
-    caller that knows the file prefixes it (``f"{path}: {exc}"``)."""
-
-    def __init__(self, row: int, t_s: float, t_prev_s: float, tq_s: float) -> None:
-        self.row, self.t_s, self.t_prev_s, self.tq_s = row, t_s, t_prev_s, tq_s
-        super().__init__(
-            f"gyro row {row} (t = {t_s:.6f} s) follows t = {t_prev_s:.6f} s: a gap in the increments "
-            f"(Tq = {tq_s:.6f} s); the MEKF integrates every increment and cannot bridge missing ones"
-        )
 
 
 _OUTCOMES = {
@@ -63,6 +48,7 @@ _OUTCOMES = {
     5: "bad_quaternion",
     6: "bad_noise",
     7: "rate_gated",
+    8: "reacquiring",
 }
 
 
@@ -90,7 +76,11 @@ class MekfConfig:
     only on routes; ``None`` (default) = the standard MEKF, every valid sample used. The estimator
     ``"mekf-gated"`` sets it to the SINS threshold (:attr:`astrosins.sins.SinsConfig.rate_threshold_deg_s`).
     ``star_rate_noise_gain_per_deg_s`` [1/(°/s)]: AS noise modelled as σ(ω) = σ·(1 + k·|ω̂|[°/s]), the
-    simulator's head model (0 = off)."""
+    simulator's head model (0 = off). ``star_time_sigma_s`` [s]: 1σ jitter of the AS time tags, adding
+    (σ_t ω̂)(σ_t ω̂)ᵀ to every AS noise covariance (0 = the ``[sensors]`` value, learned by
+    ``astrosins characterize``). ``max_angular_accel_deg_s2`` and ``gyro_rate_limit_deg_s``: the
+    increment screen's spike bound and the gyro's rate limit (``inf``: unknown, flat tops still
+    detected), as the SINS (docs/faults.md)."""
 
     gate_chi2: float = CORE_DEFAULTS["gate_chi2"]
     initial_attitude_sigma_arcsec: float = from_si(CORE_DEFAULTS["initial_attitude_sigma_rad"], ARCSEC_PER_RAD)
@@ -109,6 +99,9 @@ class MekfConfig:
         else from_si(CORE_DEFAULTS["max_update_rate_rad_s"], DEG_PER_RAD)
     )
     star_rate_noise_gain_per_deg_s: float = CORE_DEFAULTS["star_rate_noise_gain_per_deg_s"]
+    star_time_sigma_s: float = CORE_DEFAULTS["star_time_sigma_s"]
+    max_angular_accel_deg_s2: float = from_si(CORE_DEFAULTS["max_angular_accel_rad_s2"], DEG_PER_RAD)
+    gyro_rate_limit_deg_s: float = from_si(CORE_DEFAULTS["gyro_rate_limit_rad_s"], DEG_PER_RAD)
 
     @staticmethod
     def from_toml(table: dict[str, Any] | None, where: str = "[mekf]") -> MekfConfig:
@@ -133,7 +126,7 @@ class MekfConfig:
                 if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                     raise ValueError(f"{where}: {key} = {value!r} must be an integer ≥ 0")
                 kw[key] = value
-            elif key == "star_rate_noise_gain_per_deg_s":
+            elif key in ("star_rate_noise_gain_per_deg_s", "star_time_sigma_s", "max_angular_accel_deg_s2"):
                 kw[key] = _number(where, key, value)
             else:
                 kw[key] = _number(where, key, value, positive=True)
@@ -151,9 +144,16 @@ class MekfConfig:
         g = self.max_update_rate_deg_s
         if g is not None and (isinstance(g, bool) or not isinstance(g, int | float) or not g > 0):
             raise ValueError(f"{where}: max_update_rate_deg_s = {g!r} must be > 0 [°/s] (None: no rate gate)")
-        k = self.star_rate_noise_gain_per_deg_s
-        if not (math.isfinite(k) and k >= 0):
-            raise ValueError(f"{where}: star_rate_noise_gain_per_deg_s = {k!r} must be finite and ≥ 0")
+        for key in ("star_rate_noise_gain_per_deg_s", "star_time_sigma_s"):
+            k = getattr(self, key)
+            if not (math.isfinite(k) and k >= 0):
+                raise ValueError(f"{where}: {key} = {k!r} must be finite and ≥ 0")
+        if math.isnan(self.max_angular_accel_deg_s2):
+            raise ValueError(f"{where}: max_angular_accel_deg_s2 is NaN (≤ 0 disables the spike screen)")
+        if not self.gyro_rate_limit_deg_s > 0:
+            raise ValueError(
+                f"{where}: gyro_rate_limit_deg_s = {self.gyro_rate_limit_deg_s!r} must be > 0 (inf: unknown)"
+            )
         if self.output_period_s is not None and not (math.isfinite(self.output_period_s) and self.output_period_s > 0):
             raise ValueError(f"{where}: output_period_s = {self.output_period_s!r} must be > 0")
 
@@ -226,10 +226,11 @@ def merge_heads(heads: Sequence[StarData]) -> StarData:
 
 @dataclass(frozen=True)
 class MekfResult:
-    """A whole run with its diagnostics: ``estimate`` (with ``sigma``), per-star ``nis`` and
-    ``outcome`` (``"accepted"``, ``"gated"``, ``"initialized"``, ``"restarted"``, ``"unused"``, …),
-    ``cov`` (N, 6, 6) error-state covariance of (δθ, δb) at the estimate rows, ``sigma_bias``
-    [rad/s] and ``core_s`` (seconds in the native run)."""
+    """A whole run with its diagnostics: ``estimate`` (with ``sigma`` and ``quality``), per-star
+    ``nis`` and ``outcome`` (``"accepted"``, ``"gated"``, ``"initialized"``, ``"restarted"``,
+    ``"reacquiring"``, ``"unused"``, …), ``cov`` (N, 6, 6) error-state covariance of (δθ, δb) at the
+    estimate rows, ``sigma_bias`` [rad/s], ``counters`` (AS outcomes and the increment screen's
+    ``gyro_spikes``, ``gyro_saturated``, ``bad_increments``) and ``core_s`` (seconds in the native run)."""
 
     estimate: EstimateData
     nis: F64
@@ -237,6 +238,7 @@ class MekfResult:
     cov: F64
     sigma_bias: F64
     core_s: float
+    counters: dict[str, int] = field(default_factory=dict)
 
 
 def star_noise_body(star: StarData, star_noise_rad: float, heads: dict[int, HeadNoise]) -> F64:
@@ -296,6 +298,9 @@ def mekf_stream(
             math.inf if config.max_update_rate_deg_s is None else config.max_update_rate_deg_s * RAD_PER_DEG
         ),
         star_rate_noise_gain_per_deg_s=config.star_rate_noise_gain_per_deg_s or noise.star_rate_noise_gain_per_deg_s,
+        star_time_sigma_s=config.star_time_sigma_s or noise.star_time_sigma_s,
+        max_angular_accel_rad_s2=config.max_angular_accel_deg_s2 * RAD_PER_DEG,
+        gyro_rate_limit_rad_s=config.gyro_rate_limit_deg_s * RAD_PER_DEG,
         q0=q0,
         tp_s=tp_s,
         smooth=smooth,
@@ -319,14 +324,11 @@ def run_mekf_detailed(
     config = config or MekfConfig()
     config.validate()
     noise = noise or SensorNoise.paper_default()
+    star = star.shifted(float(noise.star_time_offset_s))  # a constant tag offset (SensorNoise)
     cal = calibration or Calibration()
     if len(gyro) < 2:
         raise ValueError("the MEKF needs at least two gyro samples (Tq is their spacing)")
     tq = gyro.tq_s
-    gaps = np.nonzero(np.diff(gyro.t) > GYRO_GAP_FACTOR * tq)[0]
-    if len(gaps):
-        k = int(gaps[0]) + 1  # 0-based index of the sample after the gap
-        raise GyroGapError(k + 1, float(gyro.t[k]), float(gyro.t[k - 1]), tq)
     dtheta = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
     if dtheta.ndim != 2 or dtheta.shape[1] != 3:
         raise ValueError(f"gyro dtheta: expected shape (N, 3), got {dtheta.shape}")
@@ -346,13 +348,15 @@ def run_mekf_detailed(
         rows["bias"],
         method=name if config.max_update_rate_deg_s is None else f"{name}-gated",
         sigma=rows["sigma"],
+        quality=np.asarray(rows["quality"], dtype=bool),
     )
     # Rows' ω̂: the shared rate filter (astrosins.rates), causal for the filter, centred for the
     # smoother — not the core's interval mean extrapolated half a step (noisier than the raw gyro).
     est = rates.with_node_rate(est, gyro, cal, causal=not smooth)
     nis, codes = (np.concatenate([head[k], tail[k]]) for k in ("nis", "outcome"))
     outcome = np.array([_OUTCOMES.get(int(c), "unused") for c in codes], dtype=object)
-    return MekfResult(est, nis, outcome, rows["cov"], rows["sigma_bias"], float(stream.core_s))
+    counters = {str(k): int(v) for k, v in dict(stream.counters()).items()}
+    return MekfResult(est, nis, outcome, rows["cov"], rows["sigma_bias"], float(stream.core_s), counters)
 
 
 def run_mekf(

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from astrosins import _native, attitude
+from astrosins import _native, attitude, timetags
 from astrosins.calibrate_noise import RateNoiseModel
 from astrosins.io import TelemetryError, atomic_path, check_input_file, read_text
 from astrosins.telemetry import Calibration, GyroData, SensorNoise, StarData
@@ -228,6 +228,18 @@ def calibrate(
     if method not in METHODS:
         raise ValueError(f"unknown calibration method {method!r} (choose from {', '.join(METHODS)})")
     cfg = config or CalibrationConfig()
+    gyro, star, _ = checked_inputs(gyro, star)
+    _single_stream(star)
+    _check_no_gap(gyro)
+    warnings: list[str] = []
+    offset = timetags.star_time_offset(gyro, star)
+    if offset is not None and offset["significant"]:
+        # The AS rates would lag the gyro's by it: ω(t + δ) − ω(t) ≈ ω̇δ reads as misalignment.
+        star = star.shifted(float(offset["offset_s"]))
+        warnings.append(
+            f"star time tags offset from the gyro clock by {offset['offset_s'] * 1e3:+.3g} ms "
+            f"(± {offset['offset_sigma_s'] * 1e3:.2g}): added to the tags before the fit"
+        )
     rep = calibrate_report(gyro, star, cfg, noise)
     chosen = rep[method]
     if "error" in chosen:
@@ -260,6 +272,29 @@ def calibrate(
     stats["config"] = asdict(cfg)
     stats["outliers_rejected"] = len(rep["rates"]["rejected_t"])
     stats["outlier_times_s"] = [float(t) for t in rep["rates"]["rejected_t"]]
+    for key in ("gyro_spikes", "gyro_saturated", "saturated_excluded", "star_jumps", "jump_excluded"):
+        stats[key] = int(rep["rates"][key])
+    stats["star_time_offset_s"] = float(offset["offset_s"]) if offset is not None and offset["significant"] else 0.0
+    if stats["saturated_excluded"]:
+        warnings.append(
+            f"{stats['gyro_saturated']} saturated gyro increments: {stats['saturated_excluded']} rate samples "
+            "around them left out (the fast motion there is not measured); m and Δ are less accurate"
+        )
+    if stats["star_jumps"]:
+        warnings.append(
+            f"{stats['star_jumps']} jumps of the star attitude against the gyro (misidentified samples or gross "
+            f"outliers): {stats['jump_excluded']} rate samples around them left out"
+        )
+    if stats["gyro_spikes"]:
+        warnings.append(f"{stats['gyro_spikes']} gyro spikes replaced by the line through their neighbours")
+    jitter = float((rep.get("noise") or {}).get("star_time_sigma_s", 0.0))
+    if jitter > 0.0:
+        warnings.append(
+            f"star time tags jitter by σ_t ≈ {jitter * 1e3:.3g} ms (learned from the star residuals along the "
+            "body rate): not in the fit's noise model, so m and Δ are less accurate than their σ says — check "
+            "the tracker's time stamping"
+        )
+    stats["warnings"] = warnings
     d = chosen["misalignment_rad"]
     return Calibration(float(chosen["scale_error"]), (float(d[0]), float(d[1]), float(d[2])), stats)
 

@@ -35,6 +35,9 @@ class RateNoiseModel:
     gyro_quantization_rad: float = 0.0
     gyro_rrw_rad_s_rt_s: float | None = None
     source: str = "config"
+    #: A time-tag jitter σ_t [s] characterize found in the star stream (not modelled by the fit: its
+    #: noise along the rate inflates the rates; the calibration warns).
+    star_time_sigma_s: float = 0.0
 
     @staticmethod
     def from_sensor_noise(noise: SensorNoise, source: str = "config") -> RateNoiseModel:
@@ -74,7 +77,8 @@ class RateNoiseModel:
         c = 0.5 * (c + c.T)
         cov = tuple((float(c[i, 0]), float(c[i, 1]), float(c[i, 2])) for i in range(3))
         gain = float(h.rate_gain_per_deg_s) if h.rate_gain_significant else 0.0
-        return RateNoiseModel(cov, gain, float(ch.noise.arw_rad_rt_s), float(gyro_q), None, source)
+        jitter = float(ch.noise.star_time_sigma_s)
+        return RateNoiseModel(cov, gain, float(ch.noise.arw_rad_rt_s), float(gyro_q), None, source, jitter)
 
     @staticmethod
     def from_config(path: str | Path) -> RateNoiseModel:

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from astrosins import _native
+from astrosins import _native, timetags
 from astrosins.telemetry import F64, Calibration, GyroData, SensorNoise, StarData, Telemetry
 from astrosins.white_floor import WhiteFloor, white_floor
 
@@ -134,7 +134,11 @@ class HeadCharacterization:
     """One star stream (``head`` −1 = the combined AS quaternion): body-axes covariance, σ about
     its principal axes (ascending; the last is a head's boresight) with 1σ-equivalent intervals,
     ``q_bh`` the principal frame as a mounting quaternion (z = the noisiest axis), rate bins
-    (|ω| [rad/s], σ [rad], se [rad], count) and the rate gain k [1/(°/s)] with its significance."""
+    (|ω| [rad/s], σ [rad], se [rad], count), the rate gain k [1/(°/s)] with its significance, and the
+    time-tag jitter σ_t [s] with the standard error of σ_t² [s²] and whether it is reported (the
+    star residuals along the body rate grow as |ω|·σ_t; ``star_time.rs``), and a constant offset of
+    the tags from the gyro clock [s] (add it to the tags) with its 1σ and whether it is reported
+    (``star_offset.rs``)."""
 
     head: int
     n_samples: int
@@ -150,6 +154,12 @@ class HeadCharacterization:
     rate_gain_per_deg_s: float
     rate_gain_sigma_per_deg_s: float
     rate_gain_significant: bool
+    time_sigma_s: float = 0.0
+    time_var_se_s2: float = math.inf
+    time_sigma_significant: bool = False
+    time_offset_s: float = 0.0
+    time_offset_sigma_s: float = math.inf
+    time_offset_significant: bool = False
 
     @property
     def sigma_per_axis_rad(self) -> float:
@@ -319,6 +329,9 @@ def characterize_star(
             ]
         )
         axes = np.asarray(r["principal_axes"])
+        sigma_axis = math.sqrt(max(float(np.trace(np.asarray(r["cov_rad2"]))), 0.0) / 3.0)
+        off = timetags.offset_of(gyro, t[order], np.asarray(star.q, dtype=np.float64)[rows][order], cal, sigma_axis)
+        offset = (0.0, math.inf, False) if off is None else (off["offset_s"], off["offset_sigma_s"], off["significant"])
         out.append(
             HeadCharacterization(
                 h,
@@ -335,6 +348,12 @@ def characterize_star(
                 float(r["rate_gain_per_deg_s"]),
                 float(r["rate_gain_sigma_per_deg_s"]),
                 bool(r["rate_gain_significant"]),
+                float(r["time_sigma_s"]),
+                float(r["time_var_se_s2"]),
+                bool(r["time_sigma_significant"]),
+                float(offset[0]),
+                float(offset[1]),
+                bool(offset[2]),
             )
         )
     return tuple(out)
@@ -379,6 +398,8 @@ def characterize(
     star_ok = False
     star_noise = default.star_noise_rad
     gain = 0.0
+    tag = 0.0
+    offset = 0.0
     if star is None:
         warnings.append("star: no star file: the default star-tracker noise is used")
     elif g is not None:
@@ -400,6 +421,8 @@ def characterize(
             # The gain each head's σ0 was scaled with (max(k, 0), significant or not).
             gains = [max(h.rate_gain_per_deg_s, 0.0) for h in heads if math.isfinite(h.rate_gain_per_deg_s)]
             gain = float(np.mean(gains)) if gains else 0.0
+            tag, offset, tag_warnings = timetags.findings(heads)
+            warnings += tag_warnings
     per_head = tuple(
         (h.head, h.q_bh, tuple(float(s) / RAD_PER_ARCSEC for s in h.principal_sigma_rad)) for h in heads if h.head >= 0
     )
@@ -407,6 +430,8 @@ def characterize(
         SensorNoise(arw, rrw, star_noise),
         star_heads=per_head,  # type: ignore[arg-type]
         star_rate_noise_gain_per_deg_s=gain,
+        star_time_sigma_s=tag,
+        star_time_offset_s=offset,
     )
     for w in warnings:
         log.warning("%s", w)

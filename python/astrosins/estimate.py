@@ -155,11 +155,18 @@ def run(
     Star time tags not on the gyro clock (tracker exposure instants) are first carried onto it by
     :func:`retime_star`: to the nearest gyro sample for the MEKF and smoother, to the SINS's To grid
     (within Tq/2) for the SINS. ``info``, when given, receives ``"retimed"``: the number of star
-    rows carried (also logged at INFO level)."""
+    rows carried (also logged at INFO level), and ``"counters"``: the estimator's event counters (the
+    SINS's :func:`astrosins.sins.run_sins_with_counters`, the MEKF's and smoother's
+    :attr:`astrosins.baselines.MekfResult.counters`: spikes, saturation, gaps, resets, …)."""
     config = config or EstimatorConfig()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
     gyro, star, initial_quaternion = checked_inputs(gyro, star, initial_quaternion)
+    if star is not None and config.noise.star_time_offset_s:
+        # A constant tag offset (learned by astrosins characterize): the tags corrected once, here,
+        # before any retiming; the estimators then see no offset left.
+        star = star.shifted(float(config.noise.star_time_offset_s))
+        config = replace(config, noise=replace(config.noise, star_time_offset_s=0.0))
     n_retimed = 0
     # The SINS uses every AS sample where it falls (carried to the next gyro node with its own
     # integration); the MEKF and smoother update at gyro samples, so theirs are retimed first.
@@ -179,6 +186,8 @@ def run(
             gyro, star, sins_cfg, noise=config.noise, calibration=calibration, initial_quaternion=initial_quaternion
         )
         est = replace(est, method=method)
+        if info is not None:
+            info["counters"] = dict(counters)
         outcome = runreport.sins_outcome(counters, runreport.last_bias(est)) if report else None
     else:
         if star is None:
@@ -192,6 +201,8 @@ def run(
             smooth=method == "smoother",
         )
         est = res.estimate
+        if info is not None:
+            info["counters"] = dict(res.counters)
         outcome = None
         if report:
             tally = runreport.StarTally()

@@ -19,6 +19,8 @@ import numpy as np
 from astrosins import _native
 from astrosins.telemetry import F64, Calibration, EstimateData, GyroData
 
+#: A row time within this of a gyro time tag is that node (the binding's NODE_TOL_S) [s].
+NODE_TOL_S = 1e-6
 #: Polynomial order of the rate over the window (an angle polynomial one degree higher).
 RATE_ORDER = 3
 #: Longest SG window of the core (``astrosins_core::filter::savgol::MAX_WINDOW``).
@@ -135,8 +137,11 @@ class StreamRates:
         return self._release(final=True)
 
     def _nodes(self, t: F64) -> np.ndarray:
+        """Record node indices of the row times (by the gyro time tags held: gaps allowed)."""
         assert self.t_start is not None
-        return np.rint((np.asarray(t, dtype=np.float64) - self.t_start) / self.tq_s).astype(np.int64)
+        t = np.asarray(t, dtype=np.float64)
+        k = self.first + np.searchsorted(self.t, t - NODE_TOL_S, side="left") + 1
+        return np.where(np.abs(t - self.t_start) <= NODE_TOL_S, 0, k).astype(np.int64)
 
     def _release(self, *, final: bool) -> list[EstimateData]:
         out: list[EstimateData] = []

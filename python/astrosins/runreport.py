@@ -420,11 +420,17 @@ def _warnings(r: RunReport, noise: SensorNoise, gyro: GyroData, star: StarData |
                 f"{BIAS_SIGMA_MAX_ARCSEC_S:g}″/s) after {s['star_accepted']} accepted star samples: too few for "
                 "this pass"
             )
+    if s.get("gyro_filled"):
+        out.append(
+            f"{m}: {s['gyro_filled']} lost gyro increments filled by holding the last one (gaps in the gyro "
+            "stream up to To): the attitude across them is propagated without measurement, worse on fast "
+            "motion until the next star sample"
+        )
     if s["rows_unvouched"]:
         out.append(
             f"{m}: {s['rows_unvouched']} of {s['estimate_rows']} estimate rows the estimator cannot vouch for "
-            "(quality = 0 in the file: a gyro saturation not yet followed by a re-acquisition of the attitude "
-            "from the star tracker)"
+            "(quality = 0 in the file: a gyro saturation or gap not yet followed by a re-acquisition of the "
+            "attitude from the star tracker, or a start the star tracker grossly contradicts)"
         )
     return out
 

@@ -248,7 +248,8 @@ def _native_kwargs(
         "max_angular_accel_rad_s2": cfg.max_angular_accel_deg_s2 * RAD_PER_DEG,
         "gyro_rate_limit_rad_s": cfg.gyro_rate_limit_deg_s * RAD_PER_DEG,
         "star_rate_noise_gain_per_deg_s": float(noise.star_rate_noise_gain_per_deg_s),
-        "star_time_sigma_s": cfg.star_time_sigma_s,
+        # [sins] wins when it sets one; else the sensor's (learned by astrosins characterize).
+        "star_time_sigma_s": cfg.star_time_sigma_s or float(noise.star_time_sigma_s),
         "gate_chi2": cfg.gate_chi2,
     }
 
@@ -272,6 +273,8 @@ def run_sins_with_counters(
     cal = calibration or Calibration()
     if star is None and q0 is None:
         raise ValueError("run_sins without star data is pure inertial propagation: give initial_quaternion")
+    if star is not None:
+        star = star.shifted(float(noise.star_time_offset_s))  # a constant tag offset (SensorNoise)
     t = np.ascontiguousarray(gyro.t, dtype=np.float64)
     d = np.ascontiguousarray(gyro.dtheta, dtype=np.float64)
     tq = cfg.tq_s if cfg.tq_s is not None else gyro.tq_s

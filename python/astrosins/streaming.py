@@ -243,17 +243,18 @@ def _run(
     t0 = float(prefix.gyro.t[0]) - float(prefix.gyro.tq_s)
     clock = _ClockCheck(t0)
     rest = prefix.whole or star_path is None
+    # A constant tag offset (learned by characterize): the tags corrected as they are read, so every
+    # chunk brings the samples up to its last gyro time on the gyro clock.
+    offset = float(conf.noise.star_time_offset_s)
     with iostream.EstimateWriter(out_path, method=stream.method, epoch=epoch) as writer:
         last_t = t0
         last_bias: tuple[float, float, float] | None = None
         for chunk in _chain(prefix.chunks, gyro_chunks):
             until = float(chunk.t[-1]) + margin
-            star = feed.take_until(until) if star_path is not None else streams._empty_star()
+            star = feed.take_until(until - offset) if star_path is not None else streams._empty_star()
             clock.note(star)
-            try:
-                est = stream.push(chunk, star, until)
-            except baselines.GyroGapError as exc:
-                raise ValueError(f"{gyro_path}: {exc}") from None
+            star = star.shifted(offset)
+            est = stream.push(chunk, star, until)
             writer.write(est)
             counts.add_estimate(est)
             counts.gyro_rows += len(chunk)
@@ -279,6 +280,7 @@ def _run(
     counts.star_rows, counts.star_valid = feed.total, feed.n_valid
     if isinstance(stream, streams.MekfStream):
         result.retimed, result.star_outcomes = stream.retimed, dict(stream.tally.outcomes)
+        result.counters = dict(stream.counters())
         outcome = runreport.mekf_outcome(stream.tally, counts.gyro_rows, last_bias, stream.last_bias_sigma_rad_s)
     else:
         result.counters = stream.counters()
@@ -286,9 +288,23 @@ def _run(
         outcome = runreport.sins_outcome(result.counters, last_bias)
     result.report = runreport.build(
         method, counts, prefix.gyro, prefix.star, outcome, noise=conf.noise, noise_source=conf.source,
-        calibration=calibration, retimed=result.retimed, notes=conf.notes,
+        calibration=calibration, retimed=result.retimed, notes=conf.notes + _unflagged_notes(method, stream),
     )  # fmt: skip
     return result
+
+
+def _unflagged_notes(method: str, stream: streams.SinsStream | streams.MekfStream) -> tuple[str, ...]:
+    """A warning for rows written before the estimator found it could not vouch for them (their
+    quality column says 1): a saturation recognised late, a gross re-acquisition contradicting them."""
+    span = stream.unflagged
+    if span is None:
+        return ()
+    a, b = span
+    return (
+        f"{method}: the estimate rows from t = {a:.6g} to {b:.6g} s were written before the estimator found "
+        "it could not vouch for them (a gyro saturation recognised late, or a re-acquisition of the attitude "
+        "contradicting them): their quality column says 1 — do not use them",
+    )
 
 
 def _chain(first: list[GyroData], rest: Iterator[GyroData]) -> Iterator[GyroData]:

@@ -6,7 +6,7 @@ as :func:`astrosins.sins.run_sins` and :func:`astrosins.baselines.run_mekf` on w
 pass fed in chunks gives the same rows bit for bit). This module adds what the whole-array entry
 points do on the arrays: the star samples retimed onto the gyro clock for the MEKF and smoother
 (:func:`astrosins.estimate.retime_star`, chunk by chunk, in the same order), the per-sample AS noise,
-the gyro gap check, and the rows as :class:`~astrosins.telemetry.EstimateData` chunks.
+and the rows as :class:`~astrosins.telemetry.EstimateData` chunks.
 
 Each stream's :meth:`push` takes a gyro chunk and the star samples up to ``star_until_s`` (every
 sample with t ≤ it, and none later: the caller reads the star file up to there), and returns the
@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from astrosins import _native, baselines, estimate, rates, runreport, sins
-from astrosins.baselines import GYRO_GAP_FACTOR, GyroGapError
 from astrosins.telemetry import Calibration, EstimateData, GyroData, SensorNoise, StarData
 
 #: Rows popped from the smoother at a time after its backward pass.
@@ -43,25 +42,6 @@ def _concat_star(a: StarData, b: StarData) -> StarData:
 
 def _take(s: StarData, rows: np.ndarray) -> StarData:
     return StarData(s.t[rows], s.q[rows], s.valid[rows], s.head[rows])
-
-
-class GapCheck:
-    """:class:`~astrosins.baselines.GyroGapError` across chunks (rows counted from 1 over the file)."""
-
-    def __init__(self, tq_s: float) -> None:
-        self.tq_s = tq_s
-        self.last_t: float | None = None
-        self.rows = 0
-
-    def check(self, gyro: GyroData) -> None:
-        t = gyro.t if self.last_t is None else np.concatenate([[self.last_t], gyro.t])
-        gaps = np.nonzero(np.diff(t) > GYRO_GAP_FACTOR * self.tq_s)[0]
-        if len(gaps):
-            k = int(gaps[0]) + 1  # index in t of the sample after the gap
-            row = self.rows + k + (1 if self.last_t is None else 0)
-            raise GyroGapError(row, float(t[k]), float(t[k - 1]), self.tq_s)
-        self.rows += len(gyro)
-        self.last_t = float(gyro.t[-1])
 
 
 class Retimer:
@@ -155,6 +135,66 @@ class Retimer:
         return out
 
 
+#: Forward MEKF rows held at most while the AS has not confirmed them (as the native SINS stream).
+MAX_HELD_ROWS = 1 << 16
+
+
+def _spans(out: dict[str, Any]) -> list[tuple[float, float]]:
+    return [(float(a), float(b)) for a, b in out["spans"]]
+
+
+class _Hold:
+    """The forward MEKF's rows not yet settled (``settled_t`` of the native output): a later span
+    of rows the filter cannot vouch for (a gross re-acquisition, a flat top recognised late) flags
+    them before they are given out, so a streamed file carries the flags of the whole-array run."""
+
+    def __init__(self) -> None:
+        self.rows: list[EstimateData] = []
+        self.spans: list[tuple[float, float]] = []
+        self.released_t = -np.inf
+        self.unflagged: tuple[float, float] | None = None
+
+    def push(
+        self, ready: list[EstimateData], settled_t: float, spans: list[tuple[float, float]], waiting_t: float
+    ) -> list[EstimateData]:
+        """Adds ``ready`` (rated rows) and the new ``spans``, flags the held rows in the spans, returns
+        the rows settled; ``waiting_t``: the first row still waiting for its rate (+∞: none)."""
+        self.rows += [r for r in ready if len(r)]
+        self.spans += spans
+        for a, b in spans:
+            if a < self.released_t:
+                late = (a, min(b, self.released_t))
+                u = self.unflagged
+                self.unflagged = late if u is None else (min(u[0], late[0]), max(u[1], late[1]))
+        for r in self.rows:
+            assert r.quality is not None
+            for a, b in self.spans:
+                r.quality[(r.t > a) & (r.t < b)] = False
+        out: list[EstimateData] = []
+        held = sum(len(r) for r in self.rows)
+        while self.rows:
+            r = self.rows[0]
+            n = len(r) if held > MAX_HELD_ROWS else int(np.searchsorted(r.t, settled_t, side="right"))
+            if n == 0:
+                break
+            out.append(rates._take_rows(r, slice(0, n)))
+            self.released_t = float(r.t[n - 1])
+            held -= n
+            if n == len(r):
+                self.rows.pop(0)
+            else:
+                self.rows[0] = rates._take_rows(r, slice(n, len(r)))
+                break
+        # Spans ending before every held row can flag nothing more.
+        first = min(float(self.rows[0].t[0]) if self.rows else np.inf, waiting_t)
+        self.spans = [sp for sp in self.spans if sp[1] >= first]
+        return out
+
+    def take_unflagged(self) -> tuple[float, float] | None:
+        u, self.unflagged = self.unflagged, None
+        return u
+
+
 class SinsStream:
     """:func:`astrosins.sins.run_sins` as a stream (``tq_s``, ``to_s`` given: the whole-array call
     takes them from the data); ``method`` names the rows (``sins``, ``sins-paper``)."""
@@ -193,6 +233,11 @@ class SinsStream:
         """The native counters and NIS sums (:func:`astrosins.sins.run_sins_with_counters`'s)."""
         return dict(self.native.counters())
 
+    @property
+    def unflagged(self) -> tuple[float, float] | None:
+        """The span of rows already given that a gross re-acquisition showed wrong (not flagged)."""
+        return self.native.unflagged
+
     def _rows(self, out: tuple[np.ndarray, ...]) -> EstimateData:
         t, q, w, b, _corrected, sig, quality = out
         self.rows += len(t)
@@ -228,7 +273,6 @@ class MekfStream:
         self.config, self.noise = config, noise
         cal = calibration or Calibration()
         self.native = baselines.mekf_stream(config, noise, cal, tq_s, tp_s, initial_quaternion, smooth=self.smooth)
-        self.gaps = GapCheck(tq_s)
         self.retimer = Retimer(tq_s, calibration)
         self.held = GyroData(np.zeros(0), np.zeros((0, 3)))
         self.tally = runreport.StarTally()
@@ -238,13 +282,16 @@ class MekfStream:
         self.gyro_again = gyro_again
         self.kept: list[GyroData] = []  # the smoother's chunks when they cannot be read again
         self.last_bias_sigma_rad_s: np.ndarray | None = None
+        self.unflagged: tuple[float, float] | None = None
+        # The forward MEKF's rows held until the AS confirms them (MAX_HELD_ROWS at most), and the
+        # spans of rows it found it could not vouch for that may still reach them.
+        self.hold = _Hold()
 
     @property
     def retimed(self) -> int:
         return self.retimer.retimed
 
     def push(self, gyro: GyroData, star: StarData, star_until_s: float) -> EstimateData:
-        self.gaps.check(gyro)
         ready, bound = self.retimer.push(gyro, star, star_until_s)
         held = GyroData(np.concatenate([self.held.t, gyro.t]), np.concatenate([self.held.dtheta, gyro.dtheta]))
         # A gyro row goes in once every star row up to its time (+ the estimators' 1 µs) is known.
@@ -258,9 +305,13 @@ class MekfStream:
             return parts[0]
         if not parts:
             z = np.zeros((0, 3))
-            return EstimateData(np.zeros(0), np.zeros((0, 4)), z, z, method=self.method, sigma=z)
+            return EstimateData(
+                np.zeros(0), np.zeros((0, 4)), z, z, method=self.method, sigma=z, quality=np.zeros(0, dtype=bool)
+            )
         cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
-        return EstimateData(cat("t"), cat("q"), cat("omega"), cat("bias"), method=self.method, sigma=cat("sigma"))
+        quality = cat("quality") if all(p.quality is not None for p in parts) else None
+        return EstimateData(cat("t"), cat("q"), cat("omega"), cat("bias"), method=self.method, sigma=cat("sigma"),
+                            quality=quality)  # fmt: skip
 
     def finish(self, last_gyro_t: float) -> Iterator[EstimateData]:
         yield from self._push(self.held, self.retimer.finish(last_gyro_t))
@@ -268,7 +319,8 @@ class MekfStream:
         out = self.native.finish()
         self._tally(out)
         if not self.smooth:
-            yield from self.rates.finish()
+            yield from self.hold.push(self.rates.finish(), np.inf, _spans(out), np.inf)
+            self._note_unflagged(self.hold.take_unflagged())
             return
         yield from self._smoothed_rows()
 
@@ -290,6 +342,17 @@ class MekfStream:
             yield from ready
         yield from self.rates.finish()
 
+    def counters(self) -> dict[str, int]:
+        """The native filter's counters (AS outcomes, gyro spikes, saturation, bridged gaps)."""
+        return {str(k): int(v) for k, v in dict(self.native.counters()).items()}
+
+    def _note_unflagged(self, span: tuple[float, float] | None) -> None:
+        """Rows already given that the filter now cannot vouch for (a saturation recognised late, a
+        gross re-acquisition contradicting them): not flagged in the file, warned in the report."""
+        if span is not None:
+            u = self.unflagged
+            self.unflagged = span if u is None else (min(span[0], u[0]), max(span[1], u[1]))
+
     def _tally(self, out: dict[str, Any]) -> None:
         names = np.array([baselines._OUTCOMES.get(int(c), "unused") for c in out["outcome"]], dtype=object)
         self.tally.add(out["nis"], names)
@@ -310,10 +373,18 @@ class MekfStream:
             if self.gyro_again is None and len(gyro):
                 self.kept.append(gyro)
             return []
-        return self.rates.push(gyro, rows)
+        ready = self.rates.push(gyro, rows)
+        released = self.hold.push(ready, float(out["settled_t"]), _spans(out), self._waiting_t())
+        self._note_unflagged(self.hold.take_unflagged())
+        return released
+
+    def _waiting_t(self) -> float:
+        w = self.rates.waiting
+        return float(w[0].t[0]) if w and len(w[0]) else np.inf
 
     def _rows(self, out: dict[str, Any]) -> EstimateData:
         self.rows += len(out["t"])
         if len(out["t"]):
             self.last_bias_sigma_rad_s = np.asarray(out["sigma_bias"][-1], dtype=np.float64)
-        return EstimateData(out["t"], out["q"], out["omega"], out["bias"], method=self.method, sigma=out["sigma"])
+        return EstimateData(out["t"], out["q"], out["omega"], out["bias"], method=self.method, sigma=out["sigma"],
+                            quality=np.asarray(out["quality"], dtype=bool))  # fmt: skip

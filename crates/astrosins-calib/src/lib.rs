@@ -11,5 +11,7 @@ pub mod rate_residual;
 pub mod smoother;
 pub mod spectral;
 pub mod star_noise;
+pub mod star_offset;
+pub mod star_time;
 pub mod stats;
 pub mod white_floor;

@@ -15,6 +15,18 @@ const MEAS_OFFSET_RAD: f64 = 2.0 * RAD_PER_ARCSEC;
 /// Scaling R by g² and the rate-noise path compute the same numbers up to rounding of ≈1e-12 entries.
 const SCALED_R_REL_TOL: f64 = 1e-12;
 
+/// A real gyro's increments differ in their last digits (its noise); identical increments at ≥ 1 °/s
+/// are the increment screen's flat-top signature of a saturation (`astrosins_core::screen`). The
+/// constant-rate increments here alternate by ±1e-11 rad (2e-6″, far below every tolerance) so that
+/// they read as a working gyro.
+const DITHER_RAD: f64 = 1e-11;
+
+/// The increment of step `k` at the constant rate `omega`: ω·Tq with the dither.
+fn increment(omega: [f64; 3], k: usize) -> [f64; 3] {
+    let d = if k % 2 == 0 { DITHER_RAD } else { -DITHER_RAD };
+    vec3::add(vec3::scale(omega, TQ), [d; 3])
+}
+
 fn cfg(gate_rad_s: f64) -> MekfConfig {
     MekfConfig { max_update_rate_rad_s: gate_rad_s, ..MekfConfig::paper_default() }
 }
@@ -47,7 +59,7 @@ fn trace_p11(s: &MekfState) -> f64 {
 fn drive(f: &mut Mekf, twin: &mut Mekf, q0: &Quat, omega: [f64; 3], steps: usize) -> Vec<UpdateOutcome> {
     let mut out = Vec::new();
     for k in 1..=steps {
-        let inc = vec3::scale(omega, TQ);
+        let inc = increment(omega, k);
         f.propagate(inc);
         twin.propagate(inc);
         if k % STAR_EVERY == 0 {
@@ -159,11 +171,13 @@ fn a_pending_restart_waits_for_a_sample_below_the_gate() {
     let c = MekfConfig { max_consecutive_rejections: 5, ..cfg(GATE_RAD_S) };
     let mut f = Mekf::new(&c).expect("cfg");
     assert!(f.initialize(&Quat::IDENTITY));
-    let far = Quat::from_rotvec([0.0, 0.0, 10.0 * RAD_PER_DEG]);
-    for _ in 0..5 {
+    // Two wrong attitudes in turn: gross, but no two consecutive samples agree (no re-acquisition).
+    let far = |i: usize| Quat::from_rotvec(if i % 2 == 0 { [0.0, 0.0, 0.17] } else { [0.17, 0.0, 0.0] });
+    for i in 0..5 {
         f.propagate([0.0; 3]);
-        assert_eq!(f.update_default(&far).outcome, UpdateOutcome::Gated);
+        assert_eq!(f.update_default(&far(i)).outcome, UpdateOutcome::Gated);
     }
+    let far = far(5);
     let fast = [2.0 * RAD_PER_DEG * TQ, 0.0, 0.0];
     f.propagate(fast);
     f.propagate(fast);
@@ -188,8 +202,8 @@ fn rate_dependent_noise_scales_r_by_the_square_of_the_growth() {
         let mut g = Mekf::new(&MekfConfig::paper_default()).expect("cfg");
         assert!(f.initialize(&q0) && g.initialize(&q0));
         for step in 1..=20 * STAR_EVERY {
-            f.propagate(vec3::scale(omega, TQ));
-            g.propagate(vec3::scale(omega, TQ));
+            f.propagate(increment(omega, step));
+            g.propagate(increment(omega, step));
             if step % STAR_EVERY == 0 {
                 let qm = measurement(&q0, omega, step as f64 * TQ);
                 let grow = 1.0 + k * g.rate_norm_rad_s() / RAD_PER_DEG;
@@ -208,7 +222,7 @@ fn rate_dependent_noise_scales_r_by_the_square_of_the_growth() {
         let mut h = Mekf::new(&MekfConfig::paper_default()).expect("cfg");
         assert!(h.initialize(&q0));
         for step in 1..=20 * STAR_EVERY {
-            h.propagate(vec3::scale(omega, TQ));
+            h.propagate(increment(omega, step));
             if step % STAR_EVERY == 0 {
                 h.update(&measurement(&q0, omega, step as f64 * TQ), &r);
             }
@@ -232,7 +246,7 @@ fn after_maneuver(offsets_arcsec: &[f64]) -> (Mekf, Vec<UpdateOutcome>, MekfStat
     let w = 2.0 * RAD_PER_DEG;
     let mut angle = 0.0;
     for k in 1..=4 * STAR_EVERY {
-        f.propagate([w * TQ, 0.0, 0.0]);
+        f.propagate(increment([w, 0.0, 0.0], k));
         angle += w * TQ;
         if k % STAR_EVERY == 0 {
             let q = Quat::from_rotvec([angle, 0.0, 0.0]);
@@ -285,23 +299,39 @@ fn an_isolated_outlier_after_a_gated_maneuver_does_not_restart() {
 }
 
 #[test]
-fn the_ungated_filter_never_reacquires() {
-    // Same story without the gate: no rate-gated stretch, so agreeing rejected samples only count
-    // towards the generic restart.
-    let mut f = Mekf::new(&MekfConfig { max_consecutive_rejections: 0, ..cfg(f64::INFINITY) }).expect("cfg");
-    assert!(f.initialize(&Quat::IDENTITY));
-    for k in 1..=40 * STAR_EVERY {
-        f.propagate([0.0; 3]);
-        if k % STAR_EVERY == 0 {
-            f.update_default(&Quat::IDENTITY);
-        }
-    }
-    let off = Quat::from_rotvec([0.0, 20.0 * RAD_PER_ARCSEC, 0.0]);
-    for _ in 0..5 {
-        for _ in 0..STAR_EVERY {
+fn the_ungated_filter_reacquires_only_gross_errors() {
+    // Without the gate there is no rate-gated stretch: agreeing rejected samples of a moderate error
+    // (5″ = 15σ of the AS) only count towards the generic restart; a gross one (20″ = 60σ, beyond
+    // GROSS_FACTOR × the gate) re-acquires at the second sample.
+    for (off_arcsec, expect) in [
+        (5.0, [UpdateOutcome::Gated; 5]),
+        (
+            20.0,
+            [
+                UpdateOutcome::Gated,
+                UpdateOutcome::Restarted,
+                UpdateOutcome::Accepted,
+                UpdateOutcome::Accepted,
+                UpdateOutcome::Accepted,
+            ],
+        ),
+    ] {
+        let mut f = Mekf::new(&MekfConfig { max_consecutive_rejections: 0, ..cfg(f64::INFINITY) }).expect("cfg");
+        assert!(f.initialize(&Quat::IDENTITY));
+        for k in 1..=40 * STAR_EVERY {
             f.propagate([0.0; 3]);
+            if k % STAR_EVERY == 0 {
+                f.update_default(&Quat::IDENTITY);
+            }
         }
-        assert_eq!(f.update_default(&off).outcome, UpdateOutcome::Gated);
+        let off = Quat::from_rotvec([0.0, off_arcsec * RAD_PER_ARCSEC, 0.0]);
+        let mut out = vec![];
+        for _ in 0..5 {
+            for _ in 0..STAR_EVERY {
+                f.propagate([0.0; 3]);
+            }
+            out.push(f.update_default(&off).outcome);
+        }
+        assert_eq!(out, expect, "{off_arcsec}″");
     }
-    assert_eq!(f.counters().restarted, 0);
 }

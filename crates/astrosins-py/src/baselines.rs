@@ -5,7 +5,7 @@ use crate::arrays::{check_cols, from_rows, row};
 use astrosins_calib::smoother::{self, Output, Row, RunError, StarSample};
 use astrosins_core::bound::{self, BoundError, SteadyState};
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::correct::mekf::{self, MekfConfig, UpdateOutcome};
+use astrosins_core::correct::mekf::{self, MekfConfig, MekfCounters, UpdateOutcome};
 use astrosins_core::integrate::strapdown::Algorithm;
 use astrosins_core::math::Quat;
 use numpy::ndarray::{Array1, Array3};
@@ -24,11 +24,13 @@ fn outcome_code(o: Option<UpdateOutcome>) -> i64 {
         Some(UpdateOutcome::InvalidQuaternion) => 5,
         Some(UpdateOutcome::InvalidNoise) => 6,
         Some(UpdateOutcome::RateGated) => 7,
+        Some(UpdateOutcome::Reacquiring) => 8,
     }
 }
 
-/// Estimate rows as a dict of arrays: `t, q, omega, bias, sigma, sigma_bias` and, when asked,
-/// `cov` (N, 6, 6).
+/// Estimate rows as a dict of arrays: `t, q, omega, bias, sigma, sigma_bias`, `quality` (false
+/// where the filter cannot vouch for the row: after a gyro saturation or gap until the attitude is
+/// re-acquired, a start a gross re-acquisition contradicts) and, when asked, `cov` (N, 6, 6).
 fn rows_dict<'py>(py: Python<'py>, rows: &[Row], with_cov: bool) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("t", Array1::from_iter(rows.iter().map(|r| r.t)).into_pyarray(py))?;
@@ -37,6 +39,7 @@ fn rows_dict<'py>(py: Python<'py>, rows: &[Row], with_cov: bool) -> PyResult<Bou
     out.set_item("bias", from_rows(&rows.iter().map(|r| r.bias).collect::<Vec<_>>()).into_pyarray(py))?;
     out.set_item("sigma", from_rows(&rows.iter().map(Row::sigma_att).collect::<Vec<_>>()).into_pyarray(py))?;
     out.set_item("sigma_bias", from_rows(&rows.iter().map(Row::sigma_bias).collect::<Vec<_>>()).into_pyarray(py))?;
+    out.set_item("quality", Array1::from_iter(rows.iter().map(|r| r.quality)).into_pyarray(py))?;
     if with_cov {
         let mut cov = Array3::<f64>::zeros((rows.len(), 6, 6));
         for (i, r) in rows.iter().enumerate() {
@@ -51,9 +54,15 @@ fn rows_dict<'py>(py: Python<'py>, rows: &[Row], with_cov: bool) -> PyResult<Bou
     Ok(out)
 }
 
-/// A chunk's results: the rows (MEKF) and, per star sample used, `nis` and `outcome`.
+/// A chunk's results: the rows (MEKF), per star sample used `nis` and `outcome`, `unflagged`: None
+/// or the span (from, to) [s] of rows given by earlier chunks the filter now cannot vouch for,
+/// `spans`: every span of rows found not vouched for in this chunk, `settled_t`: rows up to it can
+/// no longer be flagged (`astrosins_calib::smoother::Output`).
 fn output_dict<'py>(py: Python<'py>, out: &Output, with_cov: bool) -> PyResult<Bound<'py, PyDict>> {
     let d = rows_dict(py, &out.rows, with_cov)?;
+    d.set_item("unflagged", out.unflagged)?;
+    d.set_item("spans", out.spans.clone())?;
+    d.set_item("settled_t", out.settled_t)?;
     d.set_item("nis", Array1::from_iter(out.stars.iter().map(|s| s.nis)).into_pyarray(py))?;
     d.set_item("outcome", Array1::from_iter(out.stars.iter().map(|s| outcome_code(s.outcome))).into_pyarray(py))?;
     Ok(d)
@@ -81,7 +90,7 @@ impl MekfStream {
     /// up to the chunk's last gyro time included. Returns a dict: the MEKF rows this chunk completed
     /// (`t, q, omega, bias, sigma, sigma_bias`, `cov` when asked) and `nis, outcome` of the AS
     /// samples used (outcome 0 unused, 1 accepted, 2 gated, 3 initialised, 4 restarted, 5 invalid
-    /// quaternion, 6 invalid noise, 7 rate-gated).
+    /// quaternion, 6 invalid noise, 7 rate-gated, 8 waiting for a re-acquisition), `unflagged`.
     #[allow(clippy::too_many_arguments)]
     fn push<'py>(
         &mut self,
@@ -161,6 +170,12 @@ impl MekfStream {
         rows_dict(py, &rows, self.with_cov)
     }
 
+    /// The filter's counters so far (a dict: AS outcomes, `gyro_spikes`, `gyro_saturated`,
+    /// `bad_increments`, `gaps`, `gyro_filled`).
+    fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        counters_dict(py, &self.stream.counters())
+    }
+
     /// Seconds spent in the Rust passes so far (conversions excluded).
     #[getter]
     fn core_s(&self) -> f64 {
@@ -191,7 +206,7 @@ impl MekfStream {
     *, tq_s, arw_rad_rt_s, rrw_rad_s_rt_s, star_noise_rad, gate_chi2, initial_attitude_sigma_rad,
     initial_bias_sigma_rad_s, initial_bias_rad_s, scale_error, misalignment_rad, coning_correction,
     integration, max_consecutive_rejections, max_update_rate_rad_s, star_rate_noise_gain_per_deg_s,
-    q0, tp_s, smooth, with_cov
+    star_time_sigma_s, max_angular_accel_rad_s2, gyro_rate_limit_rad_s, q0, tp_s, smooth, with_cov
 ))]
 #[allow(clippy::too_many_arguments)]
 fn mekf_stream(
@@ -210,6 +225,9 @@ fn mekf_stream(
     max_consecutive_rejections: u32,
     max_update_rate_rad_s: f64,
     star_rate_noise_gain_per_deg_s: f64,
+    star_time_sigma_s: f64,
+    max_angular_accel_rad_s2: f64,
+    gyro_rate_limit_rad_s: f64,
     q0: Option<[f64; 4]>,
     tp_s: Option<f64>,
     smooth: bool,
@@ -230,9 +248,29 @@ fn mekf_stream(
         max_consecutive_rejections,
         max_update_rate_rad_s,
         star_rate_noise_gain_per_deg_s,
+        star_time_sigma_s,
+        max_angular_accel_rad_s2,
+        gyro_rate_limit_rad_s,
     };
     let stream = smoother::MekfStream::new(&cfg, q0.map(Quat), tp_s, smooth).map_err(|e| run_error(&e))?;
     Ok(MekfStream { stream, with_cov, core_s: 0.0 })
+}
+
+fn counters_dict<'py>(py: Python<'py>, c: &MekfCounters) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("accepted", c.accepted)?;
+    d.set_item("gated", c.gated)?;
+    d.set_item("rate_gated", c.rate_gated)?;
+    d.set_item("initialized", c.initialized)?;
+    d.set_item("restarted", c.restarted)?;
+    d.set_item("invalid", c.invalid)?;
+    d.set_item("reacquiring", c.reacquiring)?;
+    d.set_item("gyro_spikes", c.gyro_spikes)?;
+    d.set_item("gyro_saturated", c.gyro_saturated)?;
+    d.set_item("bad_increments", c.bad_increments)?;
+    d.set_item("gaps", c.gaps)?;
+    d.set_item("gyro_filled", c.gyro_filled)?;
+    Ok(d)
 }
 
 fn steady_dict<'py>(py: Python<'py>, r: Result<SteadyState, BoundError>) -> PyResult<Bound<'py, PyDict>> {
@@ -331,6 +369,9 @@ fn mekf_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("max_consecutive_rejections", c.max_consecutive_rejections)?;
     d.set_item("max_update_rate_rad_s", c.max_update_rate_rad_s)?;
     d.set_item("star_rate_noise_gain_per_deg_s", c.star_rate_noise_gain_per_deg_s)?;
+    d.set_item("star_time_sigma_s", c.star_time_sigma_s)?;
+    d.set_item("max_angular_accel_rad_s2", c.max_angular_accel_rad_s2)?;
+    d.set_item("gyro_rate_limit_rad_s", c.gyro_rate_limit_rad_s)?;
     Ok(d)
 }
 

@@ -4,8 +4,10 @@
 //! the Python front is `astrosins.characterize`.
 
 use crate::arrays::{check_cols, from_rows, row};
+use astrosins_calib::alignment::screening::screen_increments;
 use astrosins_calib::allan::{self, NoiseType, TERMS};
 use astrosins_calib::star_noise::{estimate_star_noise, second_differences, GyroTrack};
+use astrosins_calib::star_offset::time_offset;
 use astrosins_calib::stats;
 use astrosins_calib::white_floor::{FloorFit, FloorSpectrum};
 use astrosins_core::calibration::GyroCalibration;
@@ -130,7 +132,8 @@ fn allan_fit<'py>(
 /// Star noise of one head from its valid samples (`t_star`, `q_star` in time order) against the
 /// gyro-propagated rotation (star_noise.rs), with the gyro's share N² [rad²/s] (variance
 /// `arw2_var`) and Q² [rad²] removed. Dict: counts, cov_rad2 (3, 3), principal_var_rad2,
-/// principal_axes (columns), principal_edf, rate_bins (B, 4), rate_gain*, and the triples' t_s, s_rad
+/// principal_axes (columns), principal_edf, rate_bins (B, 4), rate_gain*, time_sigma_s (the time-tag
+/// jitter), time_var_se_s2, time_sigma_significant, and the triples' t_s, s_rad
 /// (T, 3), rate_rad_s for plots.
 #[pyfunction]
 #[pyo3(signature = (t_gyro, dtheta, t_star, q_star, *, scale_error, misalignment_rad, arw2_rad2_s, arw2_var, quant2_rad2))]
@@ -159,8 +162,17 @@ fn star_noise<'py>(
     }
     let cal = GyroCalibration { scale_error, misalignment_rad };
     let res = py.detach(|| {
-        let track = GyroTrack::new(&tg, &inc, &cal)?;
-        let tr = second_differences(&track, &ts, &q);
+        // Spikes replaced and the triples near a saturated increment left out (the track is wrong there).
+        let tq = tg.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+        let screened = screen_increments(&tg, &inc, tq);
+        let track = GyroTrack::new(&tg, &screened.dtheta_g_rad, &cal)?;
+        let mut tr = second_differences(&track, &ts, &q);
+        let sat = &screened.saturated_t;
+        tr.retain(|x| {
+            let (a, b) = (x.t_s - x.span_s - 2.0 * tq, x.t_s + x.span_s + 2.0 * tq);
+            let i = sat.partition_point(|s| *s < a);
+            sat.get(i).is_none_or(|s| *s > b)
+        });
         let est = estimate_star_noise(&tr, arw2_rad2_s, arw2_var, quant2_rad2);
         Some((tr, est))
     });
@@ -182,10 +194,60 @@ fn star_noise<'py>(
     out.set_item("rate_gain_per_deg_s", est.rate_gain_per_deg_s)?;
     out.set_item("rate_gain_sigma_per_deg_s", est.rate_gain_sigma_per_deg_s)?;
     out.set_item("rate_gain_significant", est.rate_gain_significant)?;
+    out.set_item("time_sigma_s", est.time_sigma_s)?;
+    out.set_item("time_var_se_s2", est.time_var_se_s2)?;
+    out.set_item("time_sigma_significant", est.time_sigma_significant)?;
     out.set_item("t_s", Array1::from_iter(tr.iter().map(|x| x.t_s)).into_pyarray(py))?;
     out.set_item("s_rad", from_rows(&tr.iter().map(|x| x.s_rad).collect::<Vec<_>>()).into_pyarray(py))?;
     out.set_item("rate_rad_s", Array1::from_iter(tr.iter().map(|x| x.rate_rad_s)).into_pyarray(py))?;
     Ok(out)
+}
+
+/// The constant offset between one head's time tags and the gyro clock (star_offset.rs, on the
+/// increments screened for spikes and saturation, alignment/screening.rs): dict with
+/// offset_s (add it to the tags), offset_sigma_s, pairs, clipped, rms_rate_rad_s, residual_rms_rad
+/// and significant; None when the data cannot determine it (too few pairs, no rate change).
+#[pyfunction]
+#[pyo3(signature = (t_gyro, dtheta, t_star, q_star, *, scale_error, misalignment_rad, tq_s, star_sigma_rad))]
+#[allow(clippy::too_many_arguments)]
+fn star_time_offset<'py>(
+    py: Python<'py>,
+    t_gyro: PyReadonlyArray1<'py, f64>,
+    dtheta: PyReadonlyArray2<'py, f64>,
+    t_star: PyReadonlyArray1<'py, f64>,
+    q_star: PyReadonlyArray2<'py, f64>,
+    scale_error: f64,
+    misalignment_rad: [f64; 3],
+    tq_s: f64,
+    star_sigma_rad: f64,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let (dth, qs) = (dtheta.as_array(), q_star.as_array());
+    check_cols("dtheta", &dth, 3)?;
+    check_cols("q_star", &qs, 4)?;
+    let tg: Vec<f64> = t_gyro.as_array().iter().copied().collect();
+    let inc: Vec<Vec3> = (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect();
+    let ts: Vec<f64> = t_star.as_array().iter().copied().collect();
+    let q: Vec<Quat> = (0..qs.nrows()).map(|i| Quat(row::<4>(&qs, i))).collect();
+    if ts.len() != q.len() {
+        return Err(PyValueError::new_err("t_star and q_star must have the same number of rows"));
+    }
+    let cal = GyroCalibration { scale_error, misalignment_rad };
+    let res = py.detach(|| {
+        // Spikes screened first: one in a rate window is a high-leverage point of the regression.
+        let screened = screen_increments(&tg, &inc, tq_s);
+        let track = GyroTrack::new(&tg, &screened.dtheta_g_rad, &cal)?;
+        time_offset(&track, &ts, &q, tq_s, star_sigma_rad, &screened.saturated_t)
+    });
+    let Some(e) = res else { return Ok(None) };
+    let out = PyDict::new(py);
+    out.set_item("offset_s", e.offset_s)?;
+    out.set_item("offset_sigma_s", e.offset_sigma_s)?;
+    out.set_item("pairs", e.pairs)?;
+    out.set_item("clipped", e.clipped)?;
+    out.set_item("rms_rate_rad_s", e.rms_rate_rad_s)?;
+    out.set_item("residual_rms_rad", e.residual_rms_rad)?;
+    out.set_item("significant", e.significant)?;
+    Ok(Some(out))
 }
 
 /// The white floor of the increments `dtheta` (N, 3) [rad] at `tau0_s` (white_floor.rs): dict with
@@ -232,6 +294,7 @@ fn gyro_floor<'py>(py: Python<'py>, dtheta: PyReadonlyArray2<'py, f64>, tau0_s: 
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(star_time_offset, m)?)?;
     m.add_function(wrap_pyfunction!(gyro_floor, m)?)?;
     m.add_function(wrap_pyfunction!(allan_variance, m)?)?;
     m.add_function(wrap_pyfunction!(allan_basis, m)?)?;

@@ -10,14 +10,16 @@ use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-/// A row time further than this from a gyro node (t_gyro[0] − Tq + g·Tq) is refused [s].
+/// A row time further than this from a gyro node (a gyro time tag, or t_gyro[0] − Tq) is refused [s].
 const NODE_TOL_S: f64 = 1e-6;
 
 /// ω̂_raw [rad/s, body axes] at the instants `t_rows` (each a gyro node: a gyro time tag, or the
 /// start of the first increment) from the increments `dtheta` (gyro axes, row s over
-/// `(t_gyro[s] − Tq, t_gyro[s]]`, no gaps) corrected with (m, Δ): the Savitzky–Golay derivative of the
+/// `(t_gyro[s] − Tq, t_gyro[s]]`) corrected with (m, Δ): the Savitzky–Golay derivative of the
 /// accumulated angle over `window` nodes of a rate polynomial of order `rate_order`, ending at the
-/// instant (`causal`) or centred on it. Returns (M, 3); a `ValueError` names the row (from 1) that is
+/// instant (`causal`) or centred on it. Nodes are found by their time tags, so a gap in the gyro
+/// stream (lost increments, bridged by the estimators) is allowed; a window across it takes the
+/// increments on either side as consecutive (the estimators flag those rows until re-acquisition). Returns (M, 3); a `ValueError` names the row (from 1) that is
 /// not a gyro node.
 #[pyfunction]
 #[pyo3(signature = (t_gyro, dtheta, t_rows, *, tq_s, window, rate_order, causal, scale_error, misalignment_rad))]
@@ -51,15 +53,23 @@ fn node_rates<'py>(
     let n = tg.len();
     let t_start = tg.first().map_or(0.0, |t| t - tq_s);
     let mut nodes = Vec::with_capacity(tr.len());
+    let times = tg.as_slice().map_or_else(|| tg.to_vec(), <[f64]>::to_vec);
     for (i, &t) in tr.iter().enumerate() {
-        let g = ((t - t_start) / tq_s).round();
-        if !(g.is_finite() && g >= 0.0 && g <= n as f64 && (t - (t_start + g * tq_s)).abs() <= NODE_TOL_S) {
+        let k = times.partition_point(|&x| x < t - NODE_TOL_S);
+        let node = if n > 0 && (t - t_start).abs() <= NODE_TOL_S {
+            Some(0)
+        } else if k < n && (times[k] - t).abs() <= NODE_TOL_S {
+            Some(k as u64 + 1)
+        } else {
+            None
+        };
+        let Some(g) = node else {
             return Err(PyValueError::new_err(format!(
-                "t_rows row {}: t = {t} s is not a gyro node (t_gyro[0] − Tq + k·Tq, k = 0…{n})",
+                "t_rows row {}: t = {t} s is not a gyro node (a gyro time tag, or t_gyro[0] − Tq)",
                 i + 1
             )));
-        }
-        nodes.push(g as u64);
+        };
+        nodes.push(g);
     }
     let corrector = IncrementCorrector::new(&GyroCalibration { scale_error, misalignment_rad });
     let incr: Vec<[f64; 3]> = (0..n).map(|i| corrector.apply(row::<3>(&dth, i))).collect();

@@ -171,7 +171,20 @@ pub struct SinsStream {
     tol_s: f64,
     last_gyro_t: f64,
     finished: bool,
+    /// Estimates after the AS last confirmed the attitude: a gross re-acquisition may still show
+    /// them wrong (`Sins::take_superseded`), so they are held (up to [`MAX_HELD_ROWS`]) and flagged.
+    held: VecDeque<SinsEstimate>,
+    /// The superseded intervals (from, to) not yet past every held estimate.
+    superseded: Vec<(f64, f64)>,
+    /// Time of the last estimate returned.
+    released_t: f64,
+    /// The span of estimates already returned that a re-acquisition superseded (not flagged).
+    unflagged: Option<(f64, f64)>,
 }
+
+/// Estimates held while unconfirmed at most (≈ 1.8 h at Tp = 0.1 s, ≈ 7 MB of 112-byte estimates): beyond, the oldest are
+/// returned unflagged and a later supersession of them is reported (`SinsStream.unflagged`).
+const MAX_HELD_ROWS: usize = 1 << 16;
 
 impl SinsStream {
     fn feed(&mut self, gyro: &[(f64, [f64; 3])], out: &mut Vec<SinsEstimate>) {
@@ -185,10 +198,39 @@ impl SinsStream {
             }
             let _ = self.sins.push_gyro(t, d);
             self.last_gyro_t = t;
-            while let Some(e) = self.sins.pop_estimate() {
-                out.push(e);
-            }
+            self.collect(out, false);
         }
+    }
+
+    /// Moves the new estimates into the held queue, flags the superseded ones, and returns those the
+    /// AS has confirmed since (all of them at the end of the stream).
+    fn collect(&mut self, out: &mut Vec<SinsEstimate>, all: bool) {
+        if let Some((a, b)) = self.sins.take_superseded() {
+            for e in self.held.iter_mut().filter(|e| e.t_s > a && e.t_s < b) {
+                e.quality = false;
+            }
+            if a < self.released_t {
+                let late = (a, b.min(self.released_t));
+                self.unflagged = Some(self.unflagged.map_or(late, |(x, y)| (x.min(late.0), y.max(late.1))));
+            }
+            self.superseded.push((a, b));
+        }
+        while let Some(mut e) = self.sins.pop_estimate() {
+            if self.superseded.iter().any(|(a, b)| e.t_s > *a && e.t_s < *b) {
+                e.quality = false;
+            }
+            self.held.push_back(e);
+        }
+        let confirmed = self.sins.confirmed_t();
+        while let Some(e) = self.held.front() {
+            if !(all || e.t_s <= confirmed || self.held.len() > MAX_HELD_ROWS) {
+                break;
+            }
+            self.released_t = e.t_s;
+            out.extend(self.held.pop_front());
+        }
+        let released = self.released_t;
+        self.superseded.retain(|(_, b)| *b > released);
     }
 }
 
@@ -304,10 +346,15 @@ impl SinsStream {
         self.pending.clear();
         self.sins.flush();
         let mut out = Vec::new();
-        while let Some(e) = self.sins.pop_estimate() {
-            out.push(e);
-        }
+        self.collect(&mut out, true);
         Ok(rows(py, &out))
+    }
+
+    /// None, or the span (from, to) [s] of estimates already returned that a gross re-acquisition
+    /// showed wrong (held too long to be flagged: more than `MAX_HELD_ROWS` unconfirmed rows).
+    #[getter]
+    fn unflagged(&self) -> Option<(f64, f64)> {
+        self.unflagged
     }
 
     /// The estimator's event counters so far.
@@ -409,6 +456,10 @@ fn sins_stream(
         tol_s: 0.25 * tq_s,
         last_gyro_t: f64::NEG_INFINITY,
         finished: false,
+        held: VecDeque::new(),
+        superseded: Vec::new(),
+        released_t: f64::NEG_INFINITY,
+        unflagged: None,
     })
 }
 

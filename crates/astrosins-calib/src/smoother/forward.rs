@@ -2,9 +2,10 @@
 //! of [`super`]): the merge, the output rows at Tp, and the instants the smoother keeps.
 
 use super::rts::Instants;
-use super::{Row, RunError, StarResult, StarSample, TIME_TOL_S, TP_MATCH_TOL_S};
-use astrosins_core::correct::mekf::{Mekf, MekfConfig, PropagateStatus, UpdateOutcome};
+use super::{Row, RunError, StarResult, StarSample, GAP_FACTOR, TIME_TOL_S, TP_MATCH_TOL_S};
+use astrosins_core::correct::mekf::{Mekf, MekfConfig, MekfCounters, PropagateStatus, UpdateOutcome};
 use astrosins_core::math::{mat3, mat6, vec3, Mat3, Quat, Vec3};
+use astrosins_core::screen::FLAT_RUN_MAX;
 use std::collections::VecDeque;
 
 /// What a push or the finish produced: the forward rows at Tp (none for the smoother) and the
@@ -13,6 +14,16 @@ use std::collections::VecDeque;
 pub struct Output {
     pub rows: Vec<Row>,
     pub stars: Vec<StarResult>,
+    /// The span (from, to) [s] of rows given by earlier pushes that the filter now finds it could
+    /// not vouch for (a saturation recognised late, a gross re-acquisition contradicting them): they
+    /// could not be flagged here; the caller flags or reports them.
+    pub unflagged: Option<(f64, f64)>,
+    /// The spans (from, to) [s] of rows found not vouched for during this push (the rows of this
+    /// output in them are flagged already): a caller holding earlier rows flags those in them.
+    pub spans: Vec<(f64, f64)>,
+    /// Rows up to this time can no longer be flagged (the AS has confirmed the attitude since, and
+    /// a flat top would have been recognised): a caller may release them.
+    pub settled_t: f64,
 }
 
 /// Which gyro samples are output rows.
@@ -50,6 +61,16 @@ pub struct Forward {
     /// Φ from the last instant to now, blocks (A, B) of [[A, B], [0, I]].
     phi_a: Mat3,
     phi_b: Mat3,
+    /// Time spans (from, to) [s] whose rows the filter cannot vouch for ([`Mekf::attitude_held`] false,
+    /// a saturation recognised late, a gross re-acquisition), in time order; the last one open
+    /// (to = +∞) while the quality is still false.
+    unvouched: Vec<(f64, f64)>,
+    /// Rows up to this time were given by earlier pushes.
+    handed_t: f64,
+    /// Time of the last forward row emitted.
+    last_row_t: f64,
+    /// The index in `unvouched` of the span still open.
+    open_span: Option<usize>,
 }
 
 impl Forward {
@@ -87,6 +108,10 @@ impl Forward {
             initialized_at_gyro: false,
             phi_a: mat3::IDENTITY,
             phi_b: [[0.0; 3]; 3],
+            unvouched: Vec::new(),
+            handed_t: f64::NEG_INFINITY,
+            last_row_t: f64::NEG_INFINITY,
+            open_span: None,
         })
     }
 
@@ -148,11 +173,89 @@ impl Forward {
     /// Applies the pending AS samples up to `t_limit`, carried to `t_gyro` (None: not carried).
     fn apply_until(&mut self, t_limit: f64, t_gyro: Option<f64>, out: &mut Output) -> bool {
         let mut restart = false;
+        let mut superseded = 0;
         while let Some(s) = self.pending.front().copied().filter(|s| s.t <= t_limit) {
             self.pending.pop_front();
             restart |= self.apply(&s, t_gyro.map_or(0.0, |t| t - s.t), out);
+            superseded = superseded.max(self.f.superseded_steps());
+        }
+        if let (Some(t), true) = (t_gyro, superseded > 0) {
+            // A gross re-acquisition: the steps since the AS last confirmed the attitude were on the
+            // one it contradicts (Mekf::superseded_steps).
+            self.unvouch(t - f64::from(superseded) * self.tq_s - TIME_TOL_S, t - TIME_TOL_S, out);
         }
         restart
+    }
+
+    /// Records the span (from, to) of rows that cannot be vouched for (`from` < t < `to`), flags the
+    /// rows of `out` in it and reports the part given by earlier pushes ([`Output::unflagged`]).
+    fn unvouch(&mut self, from: f64, to: f64, out: &mut Output) {
+        for r in out.rows.iter_mut().filter(|r| r.t > from && r.t < to) {
+            r.quality = false;
+        }
+        if from < self.handed_t {
+            let late = (from, to.min(self.handed_t));
+            out.unflagged = Some(out.unflagged.map_or(late, |(a, b)| (a.min(late.0), b.max(late.1))));
+        }
+        self.unvouched.push((from, to));
+        out.spans.push((from, to));
+    }
+
+    /// Follows [`Mekf::attitude_held`] after the step at `t`: opens a span while it is false, closes
+    /// it when it is true again. (A gross disagreement still pending does not flag the rows: the
+    /// re-acquisition that would prove it right supersedes them, [`Forward::apply_until`].)
+    fn track_quality(&mut self, t: f64) {
+        match (self.f.attitude_held(), self.open_span) {
+            (false, None) => {
+                self.open_span = Some(self.unvouched.len());
+                self.unvouched.push((t - TIME_TOL_S, f64::INFINITY));
+            }
+            (true, Some(i)) => {
+                self.unvouched[i].1 = t - TIME_TOL_S;
+                self.open_span = None;
+            }
+            _ => {}
+        }
+    }
+
+    /// The spans of rows the filter cannot vouch for (after [`Forward::finish`]: sorted by start,
+    /// overlapping ones merged; an open one ends at +∞).
+    pub(super) fn unvouched(&self) -> &[(f64, f64)] {
+        &self.unvouched
+    }
+
+    fn merge_unvouched(&mut self) {
+        self.unvouched.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(self.unvouched.len());
+        for &(a, b) in &self.unvouched {
+            match merged.last_mut() {
+                Some(last) if a <= last.1 => last.1 = last.1.max(b),
+                _ => merged.push((a, b)),
+            }
+        }
+        self.unvouched = merged;
+    }
+
+    /// The filter's counters (AS outcomes, gyro spikes, saturation, bridged gaps).
+    pub(super) fn counters(&self) -> &MekfCounters {
+        self.f.counters()
+    }
+
+    /// Lost increments before the sample at `tk` (its tag more than [`GAP_FACTOR`] Tq after the
+    /// previous one): bridged ([`Mekf::bridge_gap`], the attitude re-acquired from the AS after
+    /// the gap); the AS samples inside the gap cannot be carried to a gyro time (no increments
+    /// there) and are left unused.
+    fn bridge_gap(&mut self, tk: f64, out: &mut Output) {
+        let dt = tk - self.last_gyro_t;
+        if !(self.last_gyro_t.is_finite() && dt > GAP_FACTOR * self.tq_s) {
+            return;
+        }
+        let missing = (dt / self.tq_s).round() - 1.0;
+        self.f.bridge_gap(if missing >= 1.0 { missing.min(u64::MAX as f64) as u64 } else { 1 });
+        while self.pending.front().is_some_and(|s| s.t < tk - self.tq_s - TIME_TOL_S) {
+            self.pending.pop_front();
+            out.stars.push(StarResult::UNUSED);
+        }
     }
 
     /// Φ ← Φ_step Φ: [[A2, B2], [0, I]] [[A1, B1], [0, I]] = [[A2 A1, A2 B1 + B2], [0, I]].
@@ -172,6 +275,7 @@ impl Forward {
         out: &mut Output,
     ) -> Result<(), RunError> {
         self.check_chunk(t, dtheta_g_rad, star)?;
+        out.settled_t = f64::NEG_INFINITY;
         self.pending.extend(star.iter().copied());
         if let Some(&last) = star.last() {
             self.last_star_t = last.t;
@@ -186,19 +290,35 @@ impl Forward {
             self.t_start = t_first - self.tq_s;
             self.apply_until(self.t_start + TIME_TOL_S, None, out);
         }
+        self.handed_t = self.last_row_t;
         for (&tk, &dk) in t.iter().zip(dtheta_g_rad) {
+            self.bridge_gap(tk, out);
             let status = self.f.propagate(dk);
             self.last_gyro_t = tk;
             self.samples += 1;
+            let late = self.f.saturated_before();
+            if late > 0 {
+                // The screen recognised a flat top only now: the steps before were saturated too.
+                self.unvouch(tk - f64::from(late) * self.tq_s - TIME_TOL_S, tk - TIME_TOL_S, out);
+            }
             let is_row = self.on_grid(tk);
             let has_star = self.pending.front().is_some_and(|s| s.t <= tk + TIME_TOL_S);
             let Some(inst) = instants.as_deref_mut() else {
                 self.apply_until(tk + TIME_TOL_S, Some(tk), out);
+                self.track_quality(tk);
                 if self.f.is_initialized() {
                     self.initialized_at_gyro = true;
                     if is_row {
+                        self.last_row_t = tk;
                         let s = self.f.state();
-                        out.rows.push(Row { t: tk, q: s.q_bi, omega: s.omega_b_rad_s, bias: s.bias_rad_s, p: s.p });
+                        out.rows.push(Row {
+                            t: tk,
+                            q: s.q_bi,
+                            omega: s.omega_b_rad_s,
+                            bias: s.bias_rad_s,
+                            p: s.p,
+                            quality: self.f.attitude_held(),
+                        });
                     }
                 }
                 continue;
@@ -207,10 +327,12 @@ impl Forward {
                 self.compose_transition();
             }
             if !(has_star || is_row) {
+                self.track_quality(tk);
                 continue;
             }
             let prior = self.f.state();
             let restart = self.apply_until(tk + TIME_TOL_S, Some(tk), out);
+            self.track_quality(tk);
             if self.f.is_initialized() {
                 self.initialized_at_gyro = true;
                 let post = if has_star { self.f.state() } else { prior };
@@ -219,6 +341,10 @@ impl Forward {
                 self.phi_b = [[0.0; 3]; 3];
             }
         }
+        // A re-acquisition supersedes the steps since the last confirmation; a flat top is
+        // recognised at most FLAT_RUN_MAX steps late (screen.rs).
+        let back = self.f.unconfirmed_steps().max(FLAT_RUN_MAX);
+        out.settled_t = self.last_gyro_t - f64::from(back) * self.tq_s - TIME_TOL_S;
         Ok(())
     }
 
@@ -229,6 +355,8 @@ impl Forward {
         }
         // Samples after the last gyro time are not used.
         out.stars.extend(self.pending.drain(..).map(|_| StarResult::UNUSED));
+        self.merge_unvouched();
+        out.settled_t = f64::INFINITY;
         if self.started && !self.initialized_at_gyro {
             return Err(RunError::NoAttitude);
         }

@@ -45,13 +45,16 @@ pub mod store;
 pub use forward::{Forward, Output};
 pub use rts::Instants;
 
-use astrosins_core::correct::mekf::{MekfConfig, MekfConfigError, UpdateOutcome};
+use astrosins_core::correct::mekf::{MekfConfig, MekfConfigError, MekfCounters, UpdateOutcome};
 use astrosins_core::math::{mat3, Mat3, Mat6, Quat, Vec3};
 
 /// Two time tags closer than this are the same instant (float rounding of k·Tq is ≪ 1 µs).
 pub const TIME_TOL_S: f64 = 1e-6;
 /// A gyro time within this of `t_0 − Tq + k·Tp` is an output row.
 pub const TP_MATCH_TOL_S: f64 = 1e-6;
+/// Consecutive gyro time tags more than this many Tq apart are a gap (lost increments), bridged by
+/// [`Mekf::bridge_gap`](astrosins_core::correct::mekf::Mekf::bridge_gap).
+pub const GAP_FACTOR: f64 = 1.5;
 
 /// One AS sample: time tag, quaternion (B relative to I), body-axes noise covariance [rad²],
 /// and whether it is usable (`valid` column).
@@ -86,6 +89,10 @@ pub struct Row {
     pub omega: Vec3,
     pub bias: Vec3,
     pub p: Mat6,
+    /// False where the filter cannot vouch for the row: after a gyro saturation or gap until the
+    /// attitude is re-acquired ([`Mekf::attitude_held`](astrosins_core::correct::mekf::Mekf::attitude_held)),
+    /// and the rows a gross re-acquisition contradicts.
+    pub quality: bool,
 }
 
 impl Row {
@@ -120,6 +127,8 @@ pub struct Estimates {
     pub sigma_bias: Vec<Vec3>,
     /// Full covariance at every row.
     pub p: Vec<Mat6>,
+    /// [`Row::quality`] of every row.
+    pub quality: Vec<bool>,
 }
 
 impl Estimates {
@@ -132,6 +141,7 @@ impl Estimates {
         self.sigma_att.push(r.sigma_att());
         self.sigma_bias.push(r.sigma_bias());
         self.p.push(r.p);
+        self.quality.push(r.quality);
     }
 }
 
@@ -140,6 +150,8 @@ impl Estimates {
 pub struct MekfRun {
     pub estimates: Estimates,
     pub star: Vec<StarResult>,
+    /// The filter's counters at the end of the pass (AS outcomes, gyro spikes and saturation).
+    pub counters: MekfCounters,
 }
 
 /// Why a run could not start or go on.
@@ -199,6 +211,8 @@ pub struct MekfStream {
     forward: Forward,
     instants: Option<Instants>,
     finished: bool,
+    /// The first span of [`Forward::unvouched`] that may still hold a smoothed row to pop.
+    span_cursor: usize,
 }
 
 impl MekfStream {
@@ -207,7 +221,12 @@ impl MekfStream {
     /// # Errors
     /// An invalid configuration or output period; an initial quaternion that is not a rotation.
     pub fn new(cfg: &MekfConfig, q0: Option<Quat>, tp_s: Option<f64>, smooth: bool) -> Result<Self, RunError> {
-        Ok(Self { forward: Forward::new(cfg, q0, tp_s)?, instants: smooth.then(Instants::default), finished: false })
+        Ok(Self {
+            forward: Forward::new(cfg, q0, tp_s)?,
+            instants: smooth.then(Instants::default),
+            finished: false,
+            span_cursor: 0,
+        })
     }
 
     /// One chunk: gyro times and increments (gyro axes, rad), AS samples. The forward rows (MEKF
@@ -253,10 +272,27 @@ impl MekfStream {
     /// # Errors
     /// [`RunError::Spill`] when the temporary file cannot be read back.
     pub fn pop_smoothed(&mut self, max: usize, rows: &mut Vec<Row>) -> Result<usize, RunError> {
-        match self.instants.as_mut() {
-            Some(inst) if self.finished => inst.pop_rows(max, rows),
-            _ => Ok(0),
+        let from = rows.len();
+        let added = match self.instants.as_mut() {
+            Some(inst) if self.finished => inst.pop_rows(max, rows)?,
+            _ => 0,
+        };
+        // A row the forward filter could not vouch for stays flagged: the backward pass does not
+        // cross the re-acquisition that ends such a stretch, so nothing repairs it.
+        let spans = self.forward.unvouched();
+        for r in &mut rows[from..] {
+            while self.span_cursor < spans.len() && spans[self.span_cursor].1 <= r.t {
+                self.span_cursor += 1;
+            }
+            r.quality = !spans[self.span_cursor..].iter().take_while(|s| s.0 < r.t).any(|s| r.t < s.1);
         }
+        Ok(added)
+    }
+
+    /// The filter's counters so far (AS outcomes, gyro spikes, saturation, bridged gaps).
+    #[must_use]
+    pub fn counters(&self) -> MekfCounters {
+        *self.forward.counters()
     }
 
     /// The smoother keeps at most `blocks` blocks of [`store::BLOCK`] instants in memory (the
@@ -299,7 +335,7 @@ fn whole_pass(
     while stream.pop_smoothed(usize::MAX, &mut rows)? > 0 {}
     let mut estimates = Estimates::default();
     rows.iter().for_each(|r| estimates.push(r));
-    Ok(MekfRun { estimates, star: out.stars })
+    Ok(MekfRun { estimates, star: out.stars, counters: stream.counters() })
 }
 
 /// Runs the MEKF over a whole pass; one estimate row per output instant (`tp_s` None: per gyro

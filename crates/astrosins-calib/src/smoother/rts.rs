@@ -238,6 +238,7 @@ impl Instants {
                     omega: inst.omega,
                     bias: inst.b_post,
                     p: unpack(&inst.p_post),
+                    quality: true,
                 });
                 added += 1;
             }

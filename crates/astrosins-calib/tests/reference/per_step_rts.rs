@@ -5,12 +5,15 @@
 //! Junkins, *Optimal Estimation of Dynamic Systems*, 2nd ed., §5.4.2.
 #![allow(dead_code)]
 
-use astrosins_core::correct::mekf::{Mekf, MekfConfig, MekfConfigError, UpdateOutcome};
+use astrosins_core::correct::mekf::{Mekf, MekfConfig, MekfConfigError, MekfCounters, UpdateOutcome};
 use astrosins_core::math::{error_vector, mat3, vec3, Mat3, Quat, Vec3};
 use astrosins_core::math::{mat6, Mat6};
 
 /// Two time tags closer than this are the same instant (float rounding of k·Tq is ≪ 1 µs).
 pub const TIME_TOL_S: f64 = 1e-6;
+/// Consecutive gyro time tags more than this many Tq apart are a gap (lost increments), bridged by
+/// [`Mekf::bridge_gap`].
+pub const GAP_FACTOR: f64 = 1.5;
 
 /// One AS sample: time tag, quaternion (B relative to I), body-axes noise covariance [rad²],
 /// and whether it is usable (`valid` column).
@@ -44,10 +47,13 @@ pub struct Estimates {
     pub sigma_bias: Vec<Vec3>,
     /// Full covariance at every row.
     pub p: Vec<Mat6>,
+    /// False where the filter cannot vouch for the row (a gyro saturation not yet followed by a
+    /// re-acquisition of the attitude, [`Mekf::quality`]).
+    pub quality: Vec<bool>,
 }
 
 impl Estimates {
-    fn push(&mut self, t: f64, q: Quat, omega: Vec3, bias: Vec3, p: &Mat6) {
+    fn push(&mut self, t: f64, q: Quat, omega: Vec3, bias: Vec3, p: &Mat6, quality: bool) {
         let s = |i: usize| p[i][i].max(0.0).sqrt();
         self.t.push(t);
         self.q.push(q);
@@ -56,6 +62,7 @@ impl Estimates {
         self.sigma_att.push([s(0), s(1), s(2)]);
         self.sigma_bias.push([s(3), s(4), s(5)]);
         self.p.push(*p);
+        self.quality.push(quality);
     }
 }
 
@@ -64,6 +71,8 @@ impl Estimates {
 pub struct MekfRun {
     pub estimates: Estimates,
     pub star: Vec<StarResult>,
+    /// The filter's counters at the end of the pass (AS outcomes, gyro spikes and saturation).
+    pub counters: MekfCounters,
 }
 
 /// Why a run could not start.
@@ -103,6 +112,20 @@ struct Step {
     phi: Mat6,
     /// The filter restarted at this step: the backward pass does not cross it.
     restart: bool,
+    /// [`Mekf::quality`] after the updates at this step.
+    quality: bool,
+    /// Steps before this one whose increments the screen now finds saturated too
+    /// ([`Mekf::saturated_before`]), or whose attitude a gross re-acquisition contradicts
+    /// ([`Mekf::superseded_steps`]): their rows are flagged.
+    flag_back: usize,
+}
+
+/// Flags the last `n` rows of `quality` (a saturation recognised late, [`Step::flag_back`]).
+fn flag_back(quality: &mut [bool], n: usize) {
+    let from = quality.len().saturating_sub(n);
+    for q in quality.iter_mut().skip(from) {
+        *q = false;
+    }
 }
 
 fn check_times(t_gyro: &[f64], star: &[StarSample]) -> Result<(), RunError> {
@@ -123,7 +146,7 @@ fn forward(
     star: &[StarSample],
     q0: Option<Quat>,
     mut record: impl FnMut(&Mekf, Step),
-) -> Result<Vec<StarResult>, RunError> {
+) -> Result<(Vec<StarResult>, MekfCounters), RunError> {
     check_times(t_gyro, star)?;
     let mut f = Mekf::new(cfg).map_err(RunError::Config)?;
     let mut results = vec![StarResult { nis: f64::NAN, outcome: None }; star.len()];
@@ -159,6 +182,16 @@ fn forward(
     }
     for k in 0..n {
         let t = t_gyro[k];
+        if k > 0 && t - t_gyro[k - 1] > GAP_FACTOR * cfg.tq_s {
+            // Lost increments: bridged, the attitude re-acquired from the AS (Mekf::bridge_gap).
+            let missing = ((t - t_gyro[k - 1]) / cfg.tq_s).round() - 1.0;
+            f.bridge_gap(if missing >= 1.0 { missing.min(u64::MAX as f64) as u64 } else { 1 });
+            // AS samples inside the gap cannot be carried to a gyro time (no increments there):
+            // left unused, the attitude is re-acquired from the samples after it.
+            while j < star.len() && star[j].t < t - cfg.tq_s - TIME_TOL_S {
+                j += 1;
+            }
+        }
         let status = f.propagate(dtheta_g_rad[k]);
         let prior = f.state();
         let phi = if status == astrosins_core::correct::mekf::PropagateStatus::Propagated {
@@ -167,8 +200,10 @@ fn forward(
             mat6::identity()
         };
         let mut restart = false;
+        let mut superseded = 0;
         while j < star.len() && star[j].t <= t + TIME_TOL_S {
             restart |= apply(&mut f, &star[j], t - star[j].t, &mut results[j]);
+            superseded = superseded.max(f.superseded_steps());
             j += 1;
         }
         if f.is_initialized() {
@@ -186,11 +221,13 @@ fn forward(
                     omega: post.omega_b_rad_s,
                     phi,
                     restart,
+                    quality: f.quality(),
+                    flag_back: (f.saturated_before().max(superseded)) as usize,
                 },
             );
         }
     }
-    Ok(results)
+    Ok((results, *f.counters()))
 }
 
 /// Runs the MEKF over a whole pass; one estimate row per gyro sample from initialisation on.
@@ -202,12 +239,14 @@ pub fn run_mekf(
     q0: Option<Quat>,
 ) -> Result<MekfRun, RunError> {
     let mut est = Estimates::default();
-    let results =
-        forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| est.push(s.t, s.q_post, s.omega, s.b_post, &s.p_post))?;
+    let (results, counters) = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| {
+        flag_back(&mut est.quality, s.flag_back);
+        est.push(s.t, s.q_post, s.omega, s.b_post, &s.p_post, s.quality);
+    })?;
     if est.t.is_empty() && !t_gyro.is_empty() {
         return Err(RunError::NoAttitude);
     }
-    Ok(MekfRun { estimates: est, star: results })
+    Ok(MekfRun { estimates: est, star: results, counters })
 }
 
 /// Forward MEKF plus backward RTS pass: smoothed estimates at every gyro sample.
@@ -219,7 +258,12 @@ pub fn smooth(
     q0: Option<Quat>,
 ) -> Result<MekfRun, RunError> {
     let mut steps: Vec<Step> = Vec::with_capacity(t_gyro.len());
-    let results = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| steps.push(s))?;
+    let mut quality = Vec::with_capacity(t_gyro.len());
+    let (results, counters) = forward(cfg, t_gyro, dtheta_g_rad, star, q0, |_, s| {
+        flag_back(&mut quality, s.flag_back);
+        quality.push(s.quality);
+        steps.push(s);
+    })?;
     let Some(last) = steps.last() else {
         return Err(RunError::NoAttitude);
     };
@@ -249,9 +293,11 @@ pub fn smooth(
     for (k, s) in steps.iter().enumerate() {
         // ω̂ = corrected gyro rate + b̂: replace the forward bias by the smoothed one.
         let omega = vec3::add(vec3::sub(s.omega, s.b_post), bs[k]);
-        est.push(s.t, qs[k], omega, bs[k], &ps[k]);
+        // A row the forward filter could not vouch for stays flagged: the backward pass does not
+        // cross the re-acquisition that ends such a stretch, so nothing repairs it.
+        est.push(s.t, qs[k], omega, bs[k], &ps[k], quality[k]);
     }
-    Ok(MekfRun { estimates: est, star: results })
+    Ok(MekfRun { estimates: est, star: results, counters })
 }
 
 /// Isotropic body noise `σ² I` [rad²].

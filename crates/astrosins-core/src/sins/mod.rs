@@ -301,6 +301,21 @@ impl Sins {
         self.finished = true;
     }
 
+    /// The interval (from, to) of estimate times that a gross re-acquisition at `to` showed wrong:
+    /// they were on the attitude it contradicts, since the AS last confirmed it at `from` (−∞ for a
+    /// wrong initial attitude). Taken once; a caller that still holds those estimates flags them
+    /// (`quality` false), as the batch runner does.
+    pub fn take_superseded(&mut self) -> Option<(f64, f64)> {
+        self.correct.take_superseded()
+    }
+
+    /// Time of the last node the AS confirmed the attitude at (−∞: none yet): the estimates up to it
+    /// can no longer be superseded ([`Sins::take_superseded`]), a streaming caller may release them.
+    #[must_use]
+    pub fn confirmed_t(&self) -> f64 {
+        self.correct.confirmed_t()
+    }
+
     /// Pops the oldest estimate not yet read.
     pub fn pop_estimate(&mut self) -> Option<SinsEstimate> {
         self.output.pop()
@@ -505,7 +520,7 @@ impl Sins {
 
     fn emit_estimate(&mut self, t: f64, q: Quat, w: Vec3, corrected: bool) {
         let obs = self.correct.observer();
-        let quality = !self.correct.reacquisition_pending();
+        let quality = !self.correct.reacquisition_pending() && !self.correct.gross_disagreement_pending();
         self.output.emit(SinsEstimate {
             quality,
             t_s: t,

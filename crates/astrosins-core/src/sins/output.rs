@@ -25,8 +25,9 @@ pub struct SinsEstimate {
     pub attitude_sigma_rad: f64,
     /// 1σ bias uncertainty per axis [rad/s].
     pub bias_sigma_rad_s: f64,
-    /// False when the estimator cannot vouch for this estimate (a gyro saturation not yet followed by
-    /// a re-acquisition of the attitude from the AS).
+    /// False when the estimator cannot vouch for this estimate: a gyro saturation not yet followed by
+    /// a re-acquisition of the attitude from the AS, or a gross disagreement with the last AS sample
+    /// not yet settled ([`crate::sins::correct`]).
     pub quality: bool,
 }
 
@@ -38,7 +39,7 @@ pub struct Counters {
     pub gyro_samples: u64,
     /// Non-finite increments replaced.
     pub bad_increments: u64,
-    /// Spikes replaced by the median of their neighbours ([`crate::screen`]).
+    /// Spikes replaced by the line through their predecessors ([`crate::screen`]).
     pub gyro_spikes: u64,
     /// Increments at saturation (flat top or the configured rate limit).
     pub gyro_saturated: u64,
