@@ -7,12 +7,12 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 # The fewest tests each runner must execute: a run that collects fewer fails (never passes silently).
-# Kept at ≥ 95 % of the real counts (176 Rust, 682 Python when set): after adding or removing tests,
+# Kept at ≥ 95 % of the real counts (198 Rust, 716 Python when set): after adding or removing tests,
 # read the counts `make test` prints ("cargo test: N tests passed", "pytest: N tests passed") and set
 # each minimum to ceil(0.95 × N). A skipped or ignored test fails unless tests/allowed_skips.txt
 # lists it with its reason.
-MIN_RUST_TESTS   ?= 167
-MIN_PYTHON_TESTS ?= 648
+MIN_RUST_TESTS   ?= 189
+MIN_PYTHON_TESTS ?= 681
 # The oldest and newest Python of requires-python (pyproject.toml), found on PATH or in pyenv.
 TEST_PYTHONS ?= 3.10 3.13
 

@@ -10,21 +10,8 @@ use astrosins_calib::star_offset::time_offset;
 use astrosins_core::calibration::GyroCalibration;
 use astrosins_core::math::{Quat, Vec3};
 
-/// SplitMix64 + Box–Muller: a reproducible Gaussian source for the tests.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let u = self.uniform().max(1e-300);
-        (-2.0 * u.ln()).sqrt() * (2.0 * core::f64::consts::PI * self.uniform()).cos()
-    }
-}
+mod rng;
+use rng::Rng;
 
 /// A measured σ² against its expectation: within Z standard errors of a χ² with `edf` degrees.
 const Z: f64 = 4.0;

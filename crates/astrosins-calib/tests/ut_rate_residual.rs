@@ -13,24 +13,8 @@ use astrosins_core::math::{mat3, vec3, Quat, Vec3};
 const ARCSEC: f64 = core::f64::consts::PI / 180.0 / 3600.0;
 const DEG: f64 = core::f64::consts::PI / 180.0;
 
-/// SplitMix64 + Box–Muller.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let u = self.uniform().max(1e-300);
-        (-2.0 * u.ln()).sqrt() * (2.0 * core::f64::consts::PI * self.uniform()).cos()
-    }
-    fn vec(&mut self, s: f64) -> Vec3 {
-        [s * self.normal(), s * self.normal(), s * self.normal()]
-    }
-}
+mod rng;
+use rng::Rng;
 
 const TQ: f64 = 1.0 / 32.0;
 const TO: f64 = 0.25;

@@ -9,21 +9,8 @@ use astrosins_calib::spectral::{
 };
 use astrosins_calib::white_floor::{lattice_step, FloorSpectrum};
 
-/// SplitMix64 + Box–Muller: a reproducible Gaussian source for the tests.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let u = self.uniform().max(1e-300);
-        (-2.0 * u.ln()).sqrt() * (2.0 * core::f64::consts::PI * self.uniform()).cos()
-    }
-}
+mod rng;
+use rng::Rng;
 
 /// Monte Carlo probabilities within this many binomial standard errors.
 const Z_MC: f64 = 4.5;
