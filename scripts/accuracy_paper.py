@@ -59,7 +59,11 @@ LADDER: list[tuple[str, str, dict[str, Any]]] = [
     ("+ Kalman gain schedule", "gains from the per-axis covariance recursion", {"gains": "kalman"}),
     ("+ coupled covariance", "6-state covariance, Kalman update after gaps", {"covariance": "coupled"}),
     ("+ attitude reset after gaps", "AS attitude at the first sample after > 2 s without", {"gap_reset_s": 2.0}),
-    ("+ outlier gate", "5σ innovation gate, re-acquisition on agreeing samples", {"gate_sigma": 5.0}),
+    (
+        "+ outlier gate",
+        "5σ innovation and χ²(3) gates, re-acquisition on agreeing samples",
+        {"gate_sigma": 5.0, "gate_chi2": None},
+    ),
     (
         "+ spike screen (= sins)",
         "increments beyond the angular-acceleration bound replaced",
@@ -76,7 +80,7 @@ WITHOUT: list[tuple[str, dict[str, Any]]] = [
     ("stationary gains (double pole, τ = 10 s)", {"gains": None, "covariance": None}),
     ("the per-axis covariance", {"covariance": None}),
     ("no attitude reset after gaps", {"gap_reset_s": None}),
-    ("no outlier gate", {"gate_sigma": None}),
+    ("no outlier gate", {"gate_sigma": None, "gate_chi2": None}),
     ("no spike screen", {"max_angular_accel_deg_s2": None}),
 ]
 COLS = [

@@ -70,6 +70,17 @@ def test_cheap_blocks_regenerate_to_the_committed_numbers(name: str) -> None:
     assert gendoc.same_numbers(committed, fresh, REGENERATED_REL_TOL), f"{name}:\n{committed}\n---\n{fresh}"
 
 
+def test_the_ladder_runs_from_the_papers_scheme_to_the_default_sins() -> None:
+    """Every field the paper's scheme fixes is restored by a ladder step: a new `PAPER_SCHEME` key
+    without its step would stop the generator (and leave the ladder's last row short of `sins`)."""
+    import accuracy_paper
+
+    from astrosins.simulate import simulate
+
+    configs = accuracy_paper.ladder_configs(simulate(None, seed=1))
+    assert len(configs) == len(accuracy_paper.LADDER)
+
+
 def test_same_numbers_sees_a_changed_figure() -> None:
     a = "| sins | 0.204 (0.184–0.225) | 20/20 |"
     assert gendoc.same_numbers(a, "| sins | 0.205 (0.184–0.226) | 20/20 |", REGENERATED_REL_TOL)
