@@ -12,16 +12,13 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 from rich.console import Console
 
 from astrosins import __version__
 from astrosins.estimate import METHODS  # light (numpy only): the help texts list the real choices
-
-if TYPE_CHECKING:
-    from astrosins.mcstore import RunStore
 
 app = typer.Typer(
     name="astrosins",
@@ -443,7 +440,7 @@ def montecarlo(
     from astrosins import montecarlo as mc
 
     with _user_errors("montecarlo"):
-        store, out = _campaign_store(scenario, runs, out, seed0, methods, calibration, resume)
+        store, out = mc.campaign_store(scenario, runs, out, seed0, methods, calibration, resume)
     spec = store.spec
 
     def on_estimate(seconds: float, n_workers: int) -> None:  # said before a campaign of a minute or more
@@ -494,44 +491,6 @@ def montecarlo(
         table.add_row(key, *(f"{st[c]:.4g}" for c in ("mean", "std", "median", "p95", "max")))
     _wide_console().print(table)
     console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
-
-
-def _campaign_store(
-    scenario: str | None,
-    runs: int | None,
-    out: Path | None,
-    seed0: int | None,
-    methods: str | None,
-    calibration: str | None,
-    resume: Path | None,
-) -> tuple[RunStore, Path]:
-    """The run store of ``montecarlo``: the one in ``--resume DIR``, or a fresh one for the arguments."""
-    from astrosins import io
-    from astrosins import montecarlo as mc
-    from astrosins.mcstore import RunStore
-    from astrosins.simulate import resolve_scenario
-
-    if resume is not None:
-        settings = {"SCENARIO": scenario, "--runs": runs, "--seed0": seed0, "--methods": methods}
-        given = [name for name, value in {**settings, "--calibration": calibration}.items() if value is not None]
-        if given:
-            raise ValueError(f"--resume {resume}: the campaign's own settings are used; drop {', '.join(given)}")
-        if out is not None and out.resolve() != resume.resolve():
-            raise ValueError(f"--resume {resume} writes there; drop --out {out}")
-        io.check_output_dir(resume)
-        return RunStore.open(resume), resume
-    if scenario is None:
-        raise ValueError("give a SCENARIO (a TOML file, 'paper' or 'agile'), or --resume DIR")
-    out = Path("montecarlo") if out is None else out
-    io.check_output_dir(out)
-    spec = mc.CampaignSpec(
-        resolve_scenario(scenario),
-        100 if runs is None else runs,
-        seed0=1 if seed0 is None else seed0,
-        methods=tuple(m.strip() for m in (methods or "sins,mekf").split(",") if m.strip()),
-        calibration=calibration or "estimated",
-    )
-    return RunStore.create(out, spec), out
 
 
 @app.command("export-aem")

@@ -298,6 +298,44 @@ def _close(client: Any, cluster: Any) -> None:
             cluster.close()
 
 
+def campaign_store(
+    scenario: str | None,
+    runs: int | None,
+    out: Path | None,
+    seed0: int | None,
+    methods: str | None,
+    calibration: str | None,
+    resume: Path | None,
+) -> tuple[RunStore, Path]:
+    """The run store of ``astrosins montecarlo``'s arguments: the one in ``resume`` (whose own
+    settings are used: giving others is refused), or a fresh one in ``out`` (default ``montecarlo``)
+    for ``scenario`` (a TOML path, ``paper`` or ``agile``) with the defaults of the command line."""
+    from astrosins import io
+    from astrosins.simulate import resolve_scenario
+
+    if resume is not None:
+        settings = {"SCENARIO": scenario, "--runs": runs, "--seed0": seed0, "--methods": methods}
+        given = [name for name, value in {**settings, "--calibration": calibration}.items() if value is not None]
+        if given:
+            raise ValueError(f"--resume {resume}: the campaign's own settings are used; drop {', '.join(given)}")
+        if out is not None and out.resolve() != resume.resolve():
+            raise ValueError(f"--resume {resume} writes there; drop --out {out}")
+        io.check_output_dir(resume)
+        return RunStore.open(resume), resume
+    if scenario is None:
+        raise ValueError("give a SCENARIO (a TOML file, 'paper' or 'agile'), or --resume DIR")
+    out = Path("montecarlo") if out is None else out
+    io.check_output_dir(out)
+    spec = CampaignSpec(
+        resolve_scenario(scenario),
+        100 if runs is None else runs,
+        seed0=1 if seed0 is None else seed0,
+        methods=tuple(m.strip() for m in (methods or "sins,mekf").split(",") if m.strip()),
+        calibration=calibration or "estimated",
+    )
+    return RunStore.create(out, spec), out
+
+
 def write_campaign(campaign: Campaign, out_dir: str | Path) -> dict[str, Path]:
     """Writes runs.csv, summary.json, histograms.png and report.html into ``out_dir``, all or none
     (written into a temporary directory, then moved in; see :func:`astrosins.io.atomic_dir`)."""
