@@ -1,7 +1,8 @@
 //! Shape checks and conversions between numpy arrays and the core's fixed-size types.
 
+use astrosins_core::math::{Quat, Vec3};
 use numpy::ndarray::{Array2, ArrayView2};
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -27,6 +28,36 @@ pub fn broadcast_rows(na: &str, a: usize, nb: &str, b: usize) -> PyResult<usize>
             "{na} has {x} rows and {nb} has {y}: row counts must match (or one of them be 1)"
         ))),
     }
+}
+
+/// A gyro stream and a star stream as the core's types, owned (to be used with the GIL released).
+pub struct GyroStar {
+    pub t_gyro_s: Vec<f64>,
+    pub dtheta_rad: Vec<Vec3>,
+    pub t_star_s: Vec<f64>,
+    pub q_star: Vec<Quat>,
+}
+
+/// Converts (t_gyro, dtheta (N, 3), t_star, q_star (M, 4)), checking the shapes; errors name the argument.
+pub fn gyro_star(
+    t_gyro: &PyReadonlyArray1<'_, f64>,
+    dtheta: &PyReadonlyArray2<'_, f64>,
+    t_star: &PyReadonlyArray1<'_, f64>,
+    q_star: &PyReadonlyArray2<'_, f64>,
+) -> PyResult<GyroStar> {
+    let (dth, qs) = (dtheta.as_array(), q_star.as_array());
+    check_cols("dtheta", &dth, 3)?;
+    check_cols("q_star", &qs, 4)?;
+    let out = GyroStar {
+        t_gyro_s: t_gyro.as_array().iter().copied().collect(),
+        dtheta_rad: (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect(),
+        t_star_s: t_star.as_array().iter().copied().collect(),
+        q_star: (0..qs.nrows()).map(|i| Quat(row::<4>(&qs, i))).collect(),
+    };
+    if out.t_star_s.len() != out.q_star.len() {
+        return Err(PyValueError::new_err("t_star and q_star must have the same number of rows"));
+    }
+    Ok(out)
 }
 
 /// Row `i` of `a` as a fixed-size array, with row broadcasting (a single row serves every i).

@@ -3,7 +3,7 @@
 //! `astrosins_calib::star_noise`. Thin: numerics in the calib crate;
 //! the Python front is `astrosins.characterize`.
 
-use crate::arrays::{check_cols, from_rows, row};
+use crate::arrays::{check_cols, from_rows, gyro_star, row, GyroStar};
 use astrosins_calib::alignment::screening::screen_increments;
 use astrosins_calib::allan::{self, NoiseType, TERMS};
 use astrosins_calib::star_noise::{estimate_star_noise, second_differences, GyroTrack};
@@ -11,7 +11,6 @@ use astrosins_calib::star_offset::time_offset;
 use astrosins_calib::stats;
 use astrosins_calib::white_floor::{FloorFit, FloorSpectrum};
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::math::{Quat, Vec3};
 use numpy::ndarray::Array1;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
@@ -150,16 +149,8 @@ fn star_noise<'py>(
     arw2_var: f64,
     quant2_rad2: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (dth, qs) = (dtheta.as_array(), q_star.as_array());
-    check_cols("dtheta", &dth, 3)?;
-    check_cols("q_star", &qs, 4)?;
-    let tg: Vec<f64> = t_gyro.as_array().iter().copied().collect();
-    let inc: Vec<Vec3> = (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect();
-    let ts: Vec<f64> = t_star.as_array().iter().copied().collect();
-    let q: Vec<Quat> = (0..qs.nrows()).map(|i| Quat(row::<4>(&qs, i))).collect();
-    if ts.len() != q.len() {
-        return Err(PyValueError::new_err("t_star and q_star must have the same number of rows"));
-    }
+    let GyroStar { t_gyro_s: tg, dtheta_rad: inc, t_star_s: ts, q_star: q } =
+        gyro_star(&t_gyro, &dtheta, &t_star, &q_star)?;
     let cal = GyroCalibration { scale_error, misalignment_rad };
     let res = py.detach(|| {
         // Spikes replaced and the triples near a saturated increment left out (the track is wrong there).
@@ -221,16 +212,8 @@ fn star_time_offset<'py>(
     tq_s: f64,
     star_sigma_rad: f64,
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
-    let (dth, qs) = (dtheta.as_array(), q_star.as_array());
-    check_cols("dtheta", &dth, 3)?;
-    check_cols("q_star", &qs, 4)?;
-    let tg: Vec<f64> = t_gyro.as_array().iter().copied().collect();
-    let inc: Vec<Vec3> = (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect();
-    let ts: Vec<f64> = t_star.as_array().iter().copied().collect();
-    let q: Vec<Quat> = (0..qs.nrows()).map(|i| Quat(row::<4>(&qs, i))).collect();
-    if ts.len() != q.len() {
-        return Err(PyValueError::new_err("t_star and q_star must have the same number of rows"));
-    }
+    let GyroStar { t_gyro_s: tg, dtheta_rad: inc, t_star_s: ts, q_star: q } =
+        gyro_star(&t_gyro, &dtheta, &t_star, &q_star)?;
     let cal = GyroCalibration { scale_error, misalignment_rad };
     let res = py.detach(|| {
         // Spikes screened first: one in a rate window is a high-leverage point of the regression.

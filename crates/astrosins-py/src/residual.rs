@@ -2,11 +2,11 @@
 //! residuals grow with the body rotation (a missing scale or misalignment calibration)? Thin:
 //! numerics in the calib crate; the Python front is `astrosins.runreport`.
 
-use crate::arrays::{check_cols, from_rows, row};
+use crate::arrays::{from_rows, gyro_star, GyroStar};
 use astrosins_calib::rate_residual::{fit_rate_residuals, pair_residuals, Pair};
 use astrosins_calib::star_noise::GyroTrack;
 use astrosins_core::calibration::GyroCalibration;
-use astrosins_core::math::{Quat, Vec3};
+use astrosins_core::math::Quat;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -30,15 +30,10 @@ fn star_rate_residuals<'py>(
     scale_error: f64,
     misalignment_rad: [f64; 3],
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
-    let (dth, qs) = (dtheta.as_array(), q_star.as_array());
-    check_cols("dtheta", &dth, 3)?;
-    check_cols("q_star", &qs, 4)?;
-    let tg: Vec<f64> = t_gyro.as_array().iter().copied().collect();
-    let inc: Vec<Vec3> = (0..dth.nrows()).map(|i| row::<3>(&dth, i)).collect();
-    let ts: Vec<f64> = t_star.as_array().iter().copied().collect();
+    let GyroStar { t_gyro_s: tg, dtheta_rad: inc, t_star_s: ts, q_star: q } =
+        gyro_star(&t_gyro, &dtheta, &t_star, &q_star)?;
     let hd: Vec<i64> = head.as_array().iter().copied().collect();
-    let q: Vec<Quat> = (0..qs.nrows()).map(|i| Quat(row::<4>(&qs, i))).collect();
-    if ts.len() != q.len() || hd.len() != q.len() {
+    if hd.len() != q.len() {
         return Err(PyValueError::new_err("t_star, q_star and head must have the same number of rows"));
     }
     let cal = GyroCalibration { scale_error, misalignment_rad };
